@@ -3,20 +3,64 @@
 import json
 
 import numpy as np
+import pettingzoo
 import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from quietsky.env import parallel_env
+from quietsky.env.parallel import agent_space_seed
 from quietsky.experiments.simulate import run_episodes
 from quietsky.policies import make_policy
+from tests.builders import crossing_toml
 
 
-def test_parallel_api_test_full_episode():
-    parallel_api_test(parallel_env(rho=0.4), num_cycles=2000)
+@pytest.fixture(scope="module", params=["south-austin", "crossing"])
+def scenario(request, tmp_path_factory):
+    """South Austin and a hand-built scenario whose aircraft take off over 3 minutes."""
+    if request.param == "south-austin":
+        return "south-austin"
+    p = tmp_path_factory.mktemp("scn") / "crossing.toml"
+    p.write_text(crossing_toml(per_route=4, spacing_s=60.0))
+    return str(p)
 
 
-def test_parallel_seed_test():
-    parallel_seed_test(lambda: parallel_env(rho=0.4), num_cycles=200)
+def test_parallel_api_test_full_episode(scenario):
+    parallel_api_test(parallel_env(rho=0.4, scenario=scenario), num_cycles=2000)
+
+
+def test_parallel_seed_test(scenario):
+    print(f"pettingzoo {pettingzoo.__version__}")
+    parallel_seed_test(lambda: parallel_env(rho=0.4, scenario=scenario), num_cycles=200)
+
+
+def test_agents_that_appear_later_have_seeded_spaces(scenario):
+    """Every possible agent's spaces are seeded from the reset seed and its index."""
+    a, b, c = (parallel_env(scenario=scenario) for _ in range(3))
+    a.reset(seed=7)
+    b.reset(seed=7)
+    c.reset(seed=8)
+    late = [x for x in a.possible_agents if x not in a.agents]
+    assert late, "the scenario must have aircraft that take off after reset"
+    for agent in late:
+        draws = [[env.action_space(agent).sample() for _ in range(16)] for env in (a, b, c)]
+        assert draws[0] == draws[1], agent
+        oa = a.observation_space(agent).sample()
+        ob = b.observation_space(agent).sample()
+        assert all(np.array_equal(oa[k], ob[k]) for k in oa), agent
+    assert any(
+        [a.action_space(x).sample() for _ in range(16)]
+        != [c.action_space(x).sample() for _ in range(16)]
+        for x in late
+    )
+    # a second reset with the same seed starts the same streams again
+    first = a.action_space(late[-1]).sample()
+    a.reset(seed=7)
+    b.reset(seed=7)
+    assert a.action_space(late[-1]).sample() == b.action_space(late[-1]).sample()
+    assert first in (0, 1, 2)
+    assert agent_space_seed(7, 0, 0) != agent_space_seed(7, 1, 0) != agent_space_seed(7, 1, 1)
+    with pytest.raises(ValueError, match="non-negative integer"):
+        a.reset(seed=-1)
 
 
 def test_always_climb_through_pettingzoo_equals_simulate(sa_net):

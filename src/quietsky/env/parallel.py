@@ -10,6 +10,12 @@ arrivals. Spaces (one object per agent, cached):
   sits in the observation dict as PettingZoo recommends;
 * action: ``Discrete(3)`` (0 descend, 1 hold, 2 climb).
 
+``reset(seed=S)`` seeds every possible agent's action and observation space, present or not,
+with a seed derived from ``S`` and the agent's index in ``possible_agents``
+(:func:`agent_space_seed`), so aircraft that take off later sample the same actions in two envs
+reset with the same seed (PettingZoo's seed test samples them). ``reset()`` without a seed
+leaves the spaces' generators as they are.
+
 ``step`` returns, for every agent that acted, its reward, termination, truncation, info
 (``reward_noise``, ``reward_separation``, ``n_same``) and observation (its final one if it
 finished), and for every agent that took off during the step its first observation with reward
@@ -27,6 +33,12 @@ from pettingzoo import ParallelEnv
 from quietsky.env.vector import ENV_ID, EnvConfig, VectorEnv
 
 
+def agent_space_seed(seed: int, index: int, which: int) -> int:
+    """A 32-bit seed for space ``which`` (0 action, 1 observation) of agent ``index``, derived
+    from the reset seed by :class:`numpy.random.SeedSequence` (independent streams)."""
+    return int(np.random.SeedSequence([seed, index, which]).generate_state(1)[0])
+
+
 class QuietskyParallelEnv(ParallelEnv):
     metadata = {"name": ENV_ID.replace("/", "_"), "render_modes": [], "is_parallelizable": True}
 
@@ -41,6 +53,7 @@ class QuietskyParallelEnv(ParallelEnv):
         self.agents: list[str] = []
         self.render_mode = None
         self.last_episode: dict | None = None
+        self._space_seed: int | None = None  # the last reset seed; spaces made later use it
 
     # -- spaces ----------------------------------------------------------------------------------
     def observation_space(self, agent: str) -> spaces.Space:
@@ -55,16 +68,27 @@ class QuietskyParallelEnv(ParallelEnv):
                     "action_mask": spaces.MultiBinary(3),
                 }
             )
+            self._seed_space(agent, 1)
         return self._obs_spaces[agent]
 
     def action_space(self, agent: str) -> spaces.Space:
         if agent not in self._act_spaces:
             self._check(agent)
             self._act_spaces[agent] = spaces.Discrete(3)
+            self._seed_space(agent, 0)
         return self._act_spaces[agent]
 
     # -- API -------------------------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+            # spaces not made yet are seeded when first asked for (_seed_space)
+            self._space_seed = int(seed)
+            for agent in self._act_spaces:
+                self._seed_space(agent, 0)
+            for agent in self._obs_spaces:
+                self._seed_space(agent, 1)
         obs, _ = self._env.reset(seed)
         self.last_episode = None
         self._skip_empty()
@@ -112,6 +136,12 @@ class QuietskyParallelEnv(ParallelEnv):
         pass
 
     # -- helpers ---------------------------------------------------------------------------------
+    def _seed_space(self, agent: str, which: int) -> None:
+        if self._space_seed is None:
+            return
+        space = (self._act_spaces, self._obs_spaces)[which][agent]
+        space.seed(agent_space_seed(self._space_seed, self._ac_index[agent], which))
+
     def _check(self, agent: str) -> None:
         if agent not in self._ac_index:
             raise KeyError(f"unknown agent {agent!r}")
