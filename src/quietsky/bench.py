@@ -9,6 +9,8 @@ subprocess (so its peak resident memory is its own) until at least ``min_seconds
          same-step autoreset;
 ``bluesky-sim`` / ``bluesky-env``  the same with BlueSky flying the aircraft (one env: BlueSky
          is one simulation per process).
+``eval``  learned-policy evaluation: the env step plus the policy's forward pass (sampled), an
+         untrained model of a PPO preset, at a fixed torch thread count (:func:`bench_eval`).
 """
 
 from __future__ import annotations
@@ -120,3 +122,90 @@ def machine() -> str:
     return (
         f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
     )
+
+
+# -- learned-policy evaluation --------------------------------------------------------------------
+
+#: What ``bench eval`` runs per preset: (PPO preset, env preset). ``paper`` is the reference's
+#: 256/512 model with its 50 intruder rows.
+EVAL_PRESETS = {"fast": ("fast", "default"), "paper": ("paper", "paper")}
+
+
+def _eval_worker(preset: str, scenario: str, num_envs: int, threads: str, min_seconds, q) -> None:
+    import torch
+
+    from quietsky.agent.policy import LearnedPolicy
+    from quietsky.agent.ppo import make_train_config, new_model
+    from quietsky.env.vector import VectorEnv
+
+    ppo_preset, env_preset = EVAL_PRESETS[preset]
+    cfg = make_train_config(0.5, ppo_preset, 0, env_preset, scenario=scenario)
+    # "default": torch's own count (one per core), what quietsky used before --threads
+    if threads == "auto":
+        fixed = None
+    else:
+        fixed = torch.get_num_threads() if threads == "default" else int(threads)
+    policy = LearnedPolicy(new_model(cfg, "cpu"), threads=fixed)
+    env = VectorEnv(cfg.env, num_envs)
+    obs, _ = env.reset()
+    policy.reset(np.ones(num_envs, dtype=bool), list(range(num_envs)))
+    for _ in range(20):  # warm-up: the first forward passes allocate
+        obs, *_ = env.step(policy.act(obs))
+    steps, elapsed, t0 = 0, 0.0, time.perf_counter()
+    used: set[int] = set()
+    while elapsed < min_seconds:
+        steps += int(obs.active.sum())
+        obs, *_ = env.step(policy.act(obs))
+        used.add(torch.get_num_threads())
+        elapsed = time.perf_counter() - t0
+    q.put(
+        {
+            "preset": preset,
+            "num_envs": num_envs,
+            "threads": threads,
+            "threads_used": sorted(used),
+            "rate": steps / elapsed,
+        }
+    )
+
+
+def _spin() -> None:  # pragma: no cover - a CPU hog for the loaded measurement
+    while True:
+        pass
+
+
+def bench_eval(
+    presets: tuple[str, ...] = ("fast", "paper"),
+    scenario: str = "south-austin",
+    envs: tuple[int, ...] = (1, 8, 32),
+    threads: tuple[str, ...] = ("1", "default", "auto"),
+    min_seconds: float = 3.0,
+    load: int = 0,
+) -> list[dict]:
+    """Learned-policy aircraft-steps/s per (preset, num_envs, threads), each in a fresh process.
+    ``threads``: "1", "default" (torch's, one per core), "auto" (quietsky's rule) or a count.
+    ``load`` busy-looping processes run meanwhile (a loaded machine)."""
+    for preset in presets:
+        if preset not in EVAL_PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; expected {', '.join(EVAL_PRESETS)}")
+    ctx = mp.get_context("spawn")
+    hogs = [ctx.Process(target=_spin, daemon=True) for _ in range(load)]
+    for h in hogs:
+        h.start()
+    out = []
+    try:
+        for preset in presets:
+            for n in envs:
+                for t in threads:
+                    q = ctx.Queue()
+                    p = ctx.Process(
+                        target=_eval_worker, args=(preset, scenario, n, str(t), min_seconds, q)
+                    )
+                    p.start()
+                    out.append(q.get())
+                    p.join()
+    finally:
+        for h in hogs:
+            h.terminate()
+            h.join()
+    return out

@@ -181,29 +181,21 @@ def _env_config(base, rho):
 
 
 def cmd_simulate(args) -> int:
-    from quietsky.env.vector import EnvConfig
-    from quietsky.network import build_network
-    from quietsky.policies import BASELINES, make_policy
-    from quietsky.scenario import load_scenario
-
-    sc = load_scenario(args.scenario)
-    net = build_network(sc)
-    if args.policy not in BASELINES:
-        raise CliError(
-            f"unknown policy {args.policy!r}; expected one of {', '.join(BASELINES)} "
-            "(learned policies: quietsky evaluate --policy PATH)"
-        )
-    env_config = _env_config(
-        EnvConfig(scenario=args.scenario, timing=args.timing, backend=args.backend), args.rho
-    )
-    return _run_policy(args, sc, net, make_policy(args.policy, net), env_config, args.policy, {})
+    return cmd_evaluate(args)
 
 
 def cmd_evaluate(args) -> int:
     from quietsky.policies import BASELINES
 
     policy, env_config, net, label = _policy_and_env(
-        args.policy, args.scenario, args.greedy, args.rho, args.backend, args.device
+        args.policy,
+        args.scenario,
+        args.greedy,
+        args.rho,
+        args.backend,
+        args.device,
+        args.threads,
+        getattr(args, "timing", None),
     )
     extra = {} if args.policy in BASELINES else {"checkpoint": args.policy, "greedy": args.greedy}
     return _run_policy(args, net.scenario, net, policy, env_config, label, extra)
@@ -220,7 +212,7 @@ def cmd_train(args) -> int:
         args.minutes = 5.0
     try:
         cfg = make_train_config(
-            args.rho, args.preset, args.seed, args.env_preset, scenario=args.scenario
+            args.rho, args.preset, args.seed, args.env_preset, args.threads, scenario=args.scenario
         )
         budget = Budget(updates=args.updates, env_steps=args.steps, minutes=args.minutes)
     except ValueError as e:
@@ -452,8 +444,11 @@ def _policy_and_env(
     rho: float | None = None,
     backend: str = "builtin",
     device: str = "cpu",
+    threads: int | None = None,
+    timing: str | None = None,
 ):
-    """(policy, env config, network, label) for a baseline, checkpoint or pretrained name."""
+    """(policy, env config, network, label) for a baseline, checkpoint or pretrained name;
+    ``threads`` are a learned policy's inference threads (None: auto)."""
     from quietsky.env.vector import EnvConfig
     from quietsky.network import build_network
     from quietsky.policies import BASELINES, make_policy
@@ -463,6 +458,8 @@ def _policy_and_env(
         env_config = _env_config(
             EnvConfig(scenario=scenario or "south-austin", backend=backend), rho
         )
+        if timing:
+            env_config = env_config.with_(timing=timing)
         net = build_network(load_scenario(env_config.scenario))
         return make_policy(name, net), env_config, net, name
     path = name
@@ -482,12 +479,14 @@ def _policy_and_env(
     from quietsky.agent.policy import load_policy
 
     try:
-        policy, cfg = load_policy(path, greedy=greedy, device=device)
+        policy, cfg = load_policy(path, greedy=greedy, device=device, threads=threads)
     except CheckpointError as e:
         raise CliError(str(e)) from None
     env_config = cfg.env.with_(backend=backend)
     if scenario:
         env_config = env_config.with_(scenario=scenario)
+    if timing:
+        env_config = env_config.with_(timing=timing)
     env_config = _env_config(env_config, rho)
     net = build_network(load_scenario(env_config.scenario))
     return policy, env_config, net, f"{name} ({'greedy' if greedy else 'sampled'})"
@@ -511,7 +510,9 @@ def _trajectory(args, policy_name: str, traj_path: str | None, out_hint: Path):
             )
         )
         return traj, net
-    policy, env_config, net, label = _policy_and_env(policy_name, args.scenario, args.greedy)
+    policy, env_config, net, label = _policy_and_env(
+        policy_name, args.scenario, args.greedy, threads=args.threads
+    )
     traj, _ = record_episode(net, policy, args.seed, env_config, label)
     traj.save(out_hint)
     return traj, net
@@ -686,6 +687,49 @@ def cmd_bench_train(args) -> int:
     return 0
 
 
+def cmd_bench_eval(args) -> int:
+    from quietsky.bench import bench_eval, machine
+
+    envs = _int_list(args.envs, "--envs")
+    presets = tuple(x.strip() for x in args.presets.split(",") if x.strip())
+    try:
+        rows = bench_eval(
+            presets, args.scenario, envs, min_seconds=args.min_seconds, load=args.load
+        )
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    print(
+        f"quietsky {__version__} · learned-policy evaluation (sampled, untrained model) · "
+        f"{args.scenario} · aircraft-steps/s"
+        + (f" · {args.load} busy process(es) running meanwhile" if args.load else "")
+    )
+    print(f"machine: {machine()}")
+    print(
+        f"{'preset':>6}  {'num_envs':>8}  {'1 thread':>9}  {'all cores':>9}  {'auto':>9}  "
+        f"{'auto threads':>12}  {'auto / all cores':>16}"
+    )
+    by = {(r["preset"], r["num_envs"], r["threads"]): r for r in rows}
+    for preset in presets:
+        for n in envs:
+            one, full, auto = (by[(preset, n, t)] for t in ("1", "default", "auto"))
+            used = "/".join(str(t) for t in auto["threads_used"])
+            print(
+                f"{preset:>6}  {n:>8}  {one['rate']:>9,.0f}  {full['rate']:>9,.0f}  "
+                f"{auto['rate']:>9,.0f}  {used:>12}  {auto['rate'] / full['rate']:>15.2f}x"
+            )
+    return 0
+
+
+def _int_list(text: str, option: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise CliError(f"{option} must be comma-separated integers, got {text!r}") from None
+    if any(n < 1 or n > 4096 for n in values):
+        raise CliError(f"{option} values must be in [1, 4096], got {text!r}")
+    return values
+
+
 def _bench_vs_bluesky(args, envs, substeps) -> int:
     from quietsky.bench import bench, machine
     from quietsky.bluesky.session import require_bluesky
@@ -715,12 +759,7 @@ def _bench_vs_bluesky(args, envs, substeps) -> int:
 def cmd_bench(args) -> int:
     from quietsky.bench import bench, machine
 
-    try:
-        envs = tuple(int(x) for x in args.envs.split(","))
-    except ValueError:
-        raise CliError(f"--envs must be comma-separated integers, got {args.envs!r}") from None
-    if any(n < 1 for n in envs):
-        raise CliError("--envs values must be >= 1")
+    envs = _int_list(args.envs, "--envs")
     kinds = ("sim", "env") if args.bench_command == "env" else ("sim",)
     substeps = getattr(args, "substeps", 4)
     if getattr(args, "vs_bluesky", False):
@@ -747,6 +786,50 @@ def cmd_bench(args) -> int:
 # -- parser ------------------------------------------------------------------------------------
 
 
+def _threads_type(text: str):
+    from quietsky.agent.threads import parse_threads
+
+    try:
+        return parse_threads(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).removeprefix("--threads must be ")) from None
+
+
+def threads_arg(p) -> None:
+    p.add_argument(
+        "--threads",
+        type=_threads_type,
+        default=None,
+        metavar="N|auto",
+        help="learned policies: torch threads for inference (default auto: one thread unless a "
+        "forward pass is large; see quietsky bench eval)",
+    )
+
+
+def _positive_int(option: str):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {v}")
+        return v
+
+    parse.__name__ = option
+    return parse
+
+
+def _seed_arg(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer seed, got {text!r}") from None
+    if not 0 <= v < 2**63:
+        raise argparse.ArgumentTypeError(f"expected a seed in [0, 2**63), got {v}")
+    return v
+
+
 def build_parser() -> argparse.ArgumentParser:
     from quietsky.policies import BASELINES
 
@@ -767,46 +850,64 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("path", help="path to a .toml scenario file")
     val.set_defaults(func=cmd_scenario_validate)
 
+    def policy_run_args(p, episodes: int, num_envs: int) -> None:
+        """Shared by simulate and evaluate (the same run, different defaults)."""
+        p.add_argument(
+            "--episodes",
+            type=_positive_int("--episodes"),
+            default=episodes,
+            help=f"number of episodes (default: {episodes})",
+        )
+        p.add_argument("--seed", type=_seed_arg, default=0, help="run seed (default: 0)")
+        p.add_argument(
+            "--num-envs",
+            type=_positive_int("--num-envs"),
+            default=num_envs,
+            help=f"episodes simulated side by side (default: {num_envs})",
+        )
+        p.add_argument(
+            "--scenario",
+            help="built-in name or path (default: the checkpoint's; south-austin for baselines)",
+        )
+        p.add_argument(
+            "--rho",
+            type=float,
+            help="rho of the reported return per aircraft (default: the checkpoint's, "
+            "0.5 for baselines)",
+        )
+        p.add_argument(
+            "--timing",
+            choices=["default", "paper"],
+            help="default: 4 s decisions with 4 x 1 s substeps; paper: one 4 s step "
+            "(the reference timing); default: the checkpoint's (default for baselines)",
+        )
+        p.add_argument(
+            "--greedy", action="store_true", help="learned policies: most likely valid command"
+        )
+        p.add_argument("--device", default="cpu", help="learned policies: torch device")
+        threads_arg(p)
+        p.add_argument(
+            "--out", help="directory for episodes.csv, zones.csv, summary.json, manifest.json"
+        )
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument(
+            "--backend",
+            choices=["builtin", "bluesky"],
+            default="builtin",
+            help="who flies the aircraft: the built-in simulator or BlueSky (quietsky[bluesky]; "
+            "one process per env)",
+        )
+
     sim = sub.add_parser(
         "simulate", help="run episodes of a policy and summarise both metric protocols"
     )
     sim.add_argument(
-        "--scenario", default="south-austin", help="built-in name or path (default: south-austin)"
-    )
-    sim.add_argument(
         "--policy",
         default="always-climb",
-        help=f"baseline policy: {', '.join(BASELINES)} (default: always-climb)",
+        help=f"baseline ({', '.join(BASELINES)}; default always-climb), checkpoint path or "
+        "pretrained:rho=R",
     )
-    sim.add_argument("--episodes", type=int, default=8, help="number of episodes (default: 8)")
-    sim.add_argument("--seed", type=int, default=0, help="run seed (default: 0)")
-    sim.add_argument(
-        "--num-envs", type=int, default=8, help="episodes simulated side by side (default: 8)"
-    )
-    sim.add_argument(
-        "--rho",
-        type=float,
-        default=None,
-        help="rho of the reported return per aircraft (default 0.5)",
-    )
-    sim.add_argument(
-        "--timing",
-        choices=["default", "paper"],
-        default="default",
-        help="default: 4 s decisions with 4 x 1 s substeps; paper: one 4 s step "
-        "(the reference timing)",
-    )
-    sim.add_argument(
-        "--out", help="directory for episodes.csv, zones.csv, summary.json, manifest.json"
-    )
-    sim.add_argument("--quiet", action="store_true", help="no progress bar")
-    sim.add_argument(
-        "--backend",
-        choices=["builtin", "bluesky"],
-        default="builtin",
-        help="who flies the aircraft: the built-in simulator or BlueSky (quietsky[bluesky]; "
-        "one process per env)",
-    )
+    policy_run_args(sim, episodes=8, num_envs=8)
     sim.set_defaults(func=cmd_simulate)
 
     tr = sub.add_parser("train", help="train a D2MAV-A policy with PPO for one rho")
@@ -823,7 +924,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="env preset: default (corrected MDP) or paper (the reference's)",
     )
     tr.add_argument("--scenario", default="south-austin")
-    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--seed", type=_seed_arg, default=0)
     g = tr.add_argument_group("budget (the first reached stops; default --minutes 5)")
     g.add_argument("--steps", type=int, help="total env steps (4 s decisions x envs)")
     g.add_argument("--minutes", type=float, help="training wall-clock minutes")
@@ -833,35 +934,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--resume", action="store_true", help="continue the run in --out from its last checkpoint"
     )
     tr.add_argument("--device", default="cpu", help="torch device (cpu, cuda, cuda:1, ...)")
+    tr.add_argument(
+        "--threads",
+        type=_positive_int("--threads"),
+        help="torch threads of the optimisation (default: the preset's, 2; part of the run's "
+        "configuration: one thread count gives one result)",
+    )
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("evaluate", help="evaluate a checkpoint or a baseline over episodes")
     ev.add_argument(
-        "--policy", required=True, help="checkpoint path (runs/NAME/best.pt) or a baseline name"
+        "--policy",
+        required=True,
+        help="checkpoint path (runs/NAME/best.pt), pretrained:rho=R or a baseline name",
     )
-    ev.add_argument("--episodes", type=int, default=100)
-    ev.add_argument(
-        "--greedy", action="store_true", help="most likely valid command instead of sampling"
-    )
-    ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--num-envs", type=int, default=8)
-    ev.add_argument("--scenario", help="default: the checkpoint's (south-austin for baselines)")
-    ev.add_argument(
-        "--rho",
-        type=float,
-        help="rho of the reported return (default: the checkpoint's, 0.5 for baselines)",
-    )
-    ev.add_argument("--device", default="cpu")
-    ev.add_argument("--out", help="directory for the same files as simulate --out")
-    ev.add_argument("--quiet", action="store_true")
-    ev.add_argument(
-        "--backend",
-        choices=["builtin", "bluesky"],
-        default="builtin",
-        help="who flies the aircraft: the built-in simulator or BlueSky (quietsky[bluesky]; "
-        "one process per env)",
-    )
+    policy_run_args(ev, episodes=100, num_envs=8)
     ev.set_defaults(func=cmd_evaluate)
 
     def sweep_args(p, full_default: bool) -> None:
@@ -942,6 +1030,7 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--scenario", help="default: south-austin (or the checkpoint's)")
     rpl.add_argument("--seed", type=int, default=0)
     rpl.add_argument("--greedy", action="store_true")
+    threads_arg(rpl)
     rpl.add_argument("--no-gif", action="store_true", help="only the HTML page")
     rpl.add_argument(
         "--out", required=True, help="output stem: writes STEM.traj.npz, STEM.html, STEM.gif"
@@ -956,6 +1045,7 @@ def build_parser() -> argparse.ArgumentParser:
     nm.add_argument("--scenario")
     nm.add_argument("--seed", type=int, default=0)
     nm.add_argument("--greedy", action="store_true")
+    threads_arg(nm)
     nm.add_argument("--grid-m", type=float, default=100.0, help="receiver spacing (default 100)")
     nm.add_argument("--out", required=True, help="output directory")
     nm.set_defaults(func=cmd_noise_map)
@@ -1023,6 +1113,20 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--scenario", default="south-austin")
     bn.add_argument("--grid-m", type=float, default=100.0)
     bn.set_defaults(func=cmd_bench_noise)
+    be = bs.add_parser(
+        "eval", help="learned-policy evaluation throughput: 1 thread, all cores and auto"
+    )
+    be.add_argument("--scenario", default="south-austin")
+    be.add_argument("--envs", default="1,8,32", help="comma-separated num_envs (default 1,8,32)")
+    be.add_argument("--presets", default="fast,paper", help="PPO presets (default fast,paper)")
+    be.add_argument("--min-seconds", type=float, default=3.0)
+    be.add_argument(
+        "--load",
+        type=int,
+        default=0,
+        help="busy-looping processes to run meanwhile (measures a loaded machine; default 0)",
+    )
+    be.set_defaults(func=cmd_bench_eval)
     bt = bs.add_parser("train", help="training throughput of both presets (rollout vs update)")
     bt.add_argument("--scenario", default="south-austin")
     bt.add_argument("--updates", type=int, default=4)

@@ -25,7 +25,7 @@ import numpy as np
 
 from quietsky.geometry import LocalProjection, segment_circle_crossings, segments_intersect
 from quietsky.scenario import Scenario
-from quietsky.units import FT_TO_M
+from quietsky.units import FT_TO_M, KT_TO_MPS
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,6 +99,19 @@ class Network:
     @cached_property
     def max_legs(self) -> int:
         return int(self.route_n_legs.max())
+
+    @cached_property
+    def expected_airborne(self) -> float:
+        """Rough mean number of aircraft airborne at once: scheduled flight time at cruise
+        speed over the span from the first departure to the mean arrival (sizes work, e.g.
+        the ``auto`` inference threads; not a result)."""
+        if not self.num_aircraft:
+            return 0.0
+        flight_s = self.route_length_m[self.ac_route] / (
+            self.scenario.performance.cruise_cas_kt * KT_TO_MPS
+        )
+        span_s = float(np.ptp(self.ac_dep_time_s)) + float(flight_s.mean())
+        return float(flight_s.sum() / max(span_s, 1.0))
 
     def route_key(self, route: np.ndarray, s_m: np.ndarray) -> np.ndarray:
         return route * self.route_key_spacing_m + s_m

@@ -11,24 +11,45 @@ import torch
 from quietsky.agent.checkpoint import CheckpointError, load_checkpoint
 from quietsky.agent.model import D2MAVA, ModelConfig
 from quietsky.agent.ppo import TrainConfig, observation_tensors
+from quietsky.agent.threads import auto_threads, macs_per_row
 from quietsky.env.observation import Observation
 from quietsky.policies.base import EpisodeRNGs
 
 
 class LearnedPolicy:
     """Acts with a model: greedy (most likely valid command) or sampled from a generator per
-    env, seeded per episode, so an episode's actions do not depend on the other envs."""
+    env, seeded per episode, so an episode's actions do not depend on the other envs.
+
+    ``threads``: torch intra-op threads for the forward passes on the CPU; ``None`` (auto)
+    chooses per pass with :func:`quietsky.agent.threads.auto_threads`, at most
+    ``max_threads`` (default: every core). The choice changes speed, never actions.
+    """
 
     needs_intruders = True
 
     def __init__(
-        self, model: D2MAVA, greedy: bool = False, device: str = "cpu", name: str = "learned"
+        self,
+        model: D2MAVA,
+        greedy: bool = False,
+        device: str = "cpu",
+        name: str = "learned",
+        threads: int | None = None,
+        max_threads: int | None = None,
     ) -> None:
         self.model = model.eval()
         self.greedy = greedy
         self.device = torch.device(device)
         self.name = name
+        self.threads = threads
+        self.max_threads = max_threads
         self._rngs = EpisodeRNGs()
+
+    def threads_for(self, rows: int, num_intruders: int) -> int:
+        """The thread count of a forward pass over ``rows`` aircraft."""
+        if self.threads is not None:
+            return self.threads
+        c = self.model.config
+        return auto_threads(rows, macs_per_row(c.hidden, c.trunk, num_intruders), self.max_threads)
 
     def reset(self, envs: np.ndarray, seeds: Sequence[int]) -> None:
         self._rngs.reset(envs, seeds)
@@ -39,6 +60,10 @@ class LearnedPolicy:
         idx = np.flatnonzero(obs.active.reshape(-1))
         if idx.size == 0:
             return actions.reshape(E, A)
+        if self.device.type == "cpu":
+            n = self.threads_for(idx.size, obs.intr.shape[2])
+            if torch.get_num_threads() != n:  # set, not restored: callers scope it
+                torch.set_num_threads(n)
         with torch.no_grad():
             logits, _ = self.model(*observation_tensors(obs, idx, self.device))
         if self.greedy:
@@ -51,7 +76,13 @@ class LearnedPolicy:
         return actions.reshape(E, A)
 
 
-def load_policy(path: str | Path, greedy: bool = False, device: str = "cpu"):
+def load_policy(
+    path: str | Path,
+    greedy: bool = False,
+    device: str = "cpu",
+    threads: int | None = None,
+    max_threads: int | None = None,
+):
     """``(LearnedPolicy, TrainConfig)`` from a ``best.pt`` or ``last.pt`` checkpoint."""
     ck = load_checkpoint(path)
     try:
@@ -68,4 +99,7 @@ def load_policy(path: str | Path, greedy: bool = False, device: str = "cpu"):
             f"{path}: weights do not match the model configuration {mcfg}: {first}"
         ) from None
     model.to(device)
-    return LearnedPolicy(model, greedy=greedy, device=device, name=str(path)), cfg
+    policy = LearnedPolicy(
+        model, greedy, device, str(path), threads=threads, max_threads=max_threads
+    )
+    return policy, cfg

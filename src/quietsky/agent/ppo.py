@@ -19,7 +19,10 @@ Implementation details (numbered, as CleanRL documents its PPO):
 8. Adam, optional global gradient-norm clipping and linear learning-rate annealing.
 9. Determinism: the run seed seeds the model initialisation, a torch generator for action
    sampling and a numpy generator for minibatch shuffles; torch runs with deterministic
-   algorithms and a fixed thread count. One seed gives the same weights bit for bit.
+   algorithms and fixed thread counts: ``num_threads`` for the optimisation, and for the
+   rollout's small forward passes the ``auto`` rule of :mod:`quietsky.agent.threads` (one
+   thread unless a pass is large), capped at ``num_threads``. One seed gives the same weights
+   bit for bit.
 10. Model selection: a periodic evaluation on held-out episode seeds (greedy by default) picks
     ``best.pt`` by mean return per aircraft, not a noisy training mean (spec 9.21); a tie goes
     to the later checkpoint (:func:`improves`).
@@ -52,6 +55,7 @@ from quietsky.agent.checkpoint import (
     tensors_to_arrays,
 )
 from quietsky.agent.model import D2MAVA, ModelConfig
+from quietsky.agent.threads import auto_threads, macs_per_row
 from quietsky.env.observation import Observation
 from quietsky.env.vector import ENV_PRESETS, EnvConfig, VectorEnv
 
@@ -83,7 +87,7 @@ class PPOConfig:
     eval_episodes: int = 4
     eval_greedy: bool = True
     checkpoint_every: int = 5  # updates between last.pt checkpoints
-    num_threads: int = 2  # torch CPU threads (fixed, for determinism)
+    num_threads: int = 2  # torch CPU threads of the optimisation (fixed, for determinism)
 
     def __post_init__(self) -> None:
         ints = (
@@ -166,8 +170,14 @@ class TrainConfig:
 
 
 def make_train_config(
-    rho: float, preset: str = "fast", seed: int = 0, env_preset: str = "default", **env_overrides
+    rho: float,
+    preset: str = "fast",
+    seed: int = 0,
+    env_preset: str = "default",
+    threads: int | None = None,
+    **env_overrides,
 ) -> TrainConfig:
+    """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``."""
     if preset not in PPO_PRESETS:
         raise ValueError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
     if env_preset not in ENV_PRESETS:
@@ -175,7 +185,10 @@ def make_train_config(
             f"unknown env preset {env_preset!r}; expected one of {', '.join(ENV_PRESETS)}"
         )
     env = ENV_PRESETS[env_preset].with_(rho=rho, **env_overrides)
-    return TrainConfig(env, PPO_PRESETS[preset], seed)
+    ppo = PPO_PRESETS[preset]
+    if threads is not None:
+        ppo = dataclasses.replace(ppo, num_threads=threads)
+    return TrainConfig(env, ppo, seed)
 
 
 @dataclass(frozen=True)
@@ -428,9 +441,12 @@ def train(
         }
         finished = []
         model.eval()
+        row_macs = macs_per_row(ppo.hidden, ppo.trunk, cfg.env.num_intruders)
         for t in range(T):
             idx = np.flatnonzero(obs.active.reshape(-1))
             inputs = observation_tensors(obs, idx, dev)
+            if dev.type == "cpu":  # small passes single-threaded (auto rule)
+                torch.set_num_threads(auto_threads(idx.size, row_macs, ppo.num_threads))
             with torch.no_grad():
                 logits, value = model(*inputs)
                 action = sample_actions(logits, generator)
@@ -479,6 +495,7 @@ def train(
 
         # -- 3. optimise: epochs x shuffled minibatches ------------------------------------------
         t1 = time.perf_counter()
+        torch.set_num_threads(ppo.num_threads)
         model.train()
         stats_sum: dict[str, float] = {}
         n_mb = 0

@@ -220,10 +220,11 @@ def run_cell(cell: Cell, cfg: SweepConfig, out_dir: str, threads: int = 1) -> di
         if not best.exists():
             run_dir.mkdir(parents=True, exist_ok=True)
             atomic_write_bytes(best, resolve(f"pretrained:rho={cell.rho:g}").read_bytes())
-        _evaluate_cell(cell, cfg, run_dir, net, n_envs, None)
+        _evaluate_cell(cell, cfg, run_dir, net, n_envs, None, threads)
         return {"cell": cell.name, "status": "done"}
-    tcfg = make_train_config(cell.rho, cfg.preset, cell.seed, cfg.env_preset, scenario=cfg.scenario)
-    tcfg = dataclasses.replace(tcfg, ppo=dataclasses.replace(tcfg.ppo, num_threads=threads))
+    tcfg = make_train_config(
+        cell.rho, cfg.preset, cell.seed, cfg.env_preset, threads, scenario=cfg.scenario
+    )
     last = run_dir / "last.pt"
     finished_training = False
     if last.exists():
@@ -232,13 +233,16 @@ def run_cell(cell: Cell, cfg: SweepConfig, out_dir: str, threads: int = 1) -> di
         finished_training = load_checkpoint(last)["progress"]["update"] >= cfg.train_updates
     if not finished_training:
         run_training(tcfg, run_dir, Budget(updates=cfg.train_updates), resume=last.exists())
-    _evaluate_cell(cell, cfg, run_dir, net, n_envs, tcfg.env)
+    _evaluate_cell(cell, cfg, run_dir, net, n_envs, tcfg.env, threads)
     return {"cell": cell.name, "status": "done"}
 
 
-def _evaluate_cell(cell: Cell, cfg: SweepConfig, run_dir: Path, net, n_envs: int, env_cfg) -> None:
+def _evaluate_cell(
+    cell: Cell, cfg: SweepConfig, run_dir: Path, net, n_envs: int, env_cfg, threads: int
+) -> None:
     """Evaluate ``run_dir/best.pt`` in every mode (default env: the checkpoint's, on the sweep's
-    scenario: the policy sees only local observations, so it flies any network)."""
+    scenario: the policy sees only local observations, so it flies any network), with ``auto``
+    inference threads capped at the cell's share of the cores."""
     from quietsky.agent.policy import load_policy
     from quietsky.experiments.simulate import run_episodes
 
@@ -246,7 +250,9 @@ def _evaluate_cell(cell: Cell, cfg: SweepConfig, run_dir: Path, net, n_envs: int
         target = run_dir / f"eval-{mode}.json"
         if target.exists():
             continue
-        policy, ckpt_cfg = load_policy(run_dir / "best.pt", greedy=(mode == "greedy"))
+        policy, ckpt_cfg = load_policy(
+            run_dir / "best.pt", greedy=(mode == "greedy"), max_threads=threads
+        )
         env = env_cfg or ckpt_cfg.env.with_(scenario=cfg.scenario)
         recs = run_episodes(net, policy, cfg.eval_episodes, cfg.eval_seed, n_envs, env)
         atomic_write_json(

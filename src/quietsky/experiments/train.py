@@ -21,6 +21,7 @@ import numpy as np
 
 from quietsky.agent.policy import LearnedPolicy
 from quietsky.agent.ppo import Budget, TrainConfig, TrainResult, train
+from quietsky.agent.threads import torch_threads
 from quietsky.experiments.results import manifest
 from quietsky.experiments.simulate import run_episodes
 from quietsky.io import atomic_write_csv, atomic_write_json
@@ -46,8 +47,11 @@ def evaluate_model(
 ) -> dict:
     """Mean metrics of ``episodes`` evaluation episodes of ``model`` in the run's env."""
     net = net or build_network(load_scenario(cfg.env.scenario))
-    policy = LearnedPolicy(model, greedy=greedy, device=str(next(model.parameters()).device))
-    recs = run_episodes(net, policy, episodes, seed=seed, num_envs=episodes, env_config=cfg.env)
+    device = str(next(model.parameters()).device)
+    # inference threads chosen per forward pass (small batches: one), at most the trainer's
+    policy = LearnedPolicy(model, greedy=greedy, device=device, max_threads=cfg.ppo.num_threads)
+    with torch_threads():  # the trainer's own thread count is back afterwards
+        recs = run_episodes(net, policy, episodes, seed=seed, num_envs=episodes, env_config=cfg.env)
     model.train()
     return {k: float(np.mean([r.scalars[k] for r in recs])) for k in EVAL_KEYS}
 

@@ -16,9 +16,11 @@ BASELINES = ("hold-lowest", "always-climb", "random", "layer-by-route", "climb-a
 __all__ = ["BASELINES", "CLIMB", "DESCEND", "HOLD", "Policy", "make_policy"]
 
 
-def make_policy(name: str, net, greedy: bool = False, device: str = "cpu") -> Policy:
+def make_policy(
+    name: str, net, greedy: bool = False, device: str = "cpu", threads: int | None = None
+) -> Policy:
     """A baseline by name, a learned policy from a checkpoint path (``runs/x/best.pt``), or a
-    shipped one (``pretrained:rho=0.3``)."""
+    shipped one (``pretrained:rho=0.3``); ``threads`` (None: auto) for learned ones."""
     if name.startswith("pretrained:"):
         from quietsky.pretrained import resolve
 
@@ -26,7 +28,7 @@ def make_policy(name: str, net, greedy: bool = False, device: str = "cpu") -> Po
     if name.endswith(".pt"):
         from quietsky.agent.policy import load_policy
 
-        return load_policy(name, greedy=greedy, device=device)[0]
+        return load_policy(name, greedy=greedy, device=device, threads=threads)[0]
     if name == "hold-lowest":
         return hold_lowest()
     if name == "always-climb":
