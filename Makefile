@@ -1,9 +1,11 @@
-# Developer and CI entry points. Everything installs into ./.venv with the pins of constraints.txt.
+# Developer and CI entry points. Everything installs into ./.venv with the pins of constraints.txt
+# (a lock of every direct, optional and test dependency; `make lock` refreshes it).
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install -q -c constraints.txt
+ALL_EXTRAS := test,bluesky,ray,dev
 
-.PHONY: install install-run demo test test-all lint bench clean
+.PHONY: install install-run demo test test-all test-latest test-compat lock lint bench clean
 
 $(PY):
 	python3 -m venv $(VENV)
@@ -27,6 +29,33 @@ test: install
 test-all: install
 	$(PY) -m pytest -m "slow or not slow"
 
+# The suite against the newest releases of everything (only torch stays pinned): drift found on
+# purpose, in its own environment, not by a new user.
+test-latest:
+	rm -rf .venv-latest && python3 -m venv .venv-latest
+	.venv-latest/bin/python -m pip install -q --upgrade -c constraints-latest.txt -e ".[test,bluesky]"
+	.venv-latest/bin/python -m pip list 2>/dev/null | grep -i -E "^(numpy|torch|gymnasium|pettingzoo|ray|bluesky-simulator|pytest|hypothesis) "
+	.venv-latest/bin/python -m pytest
+
+# The PettingZoo conformance tests on the oldest supported PettingZoo line (1.27) as well.
+test-compat:
+	rm -rf .venv-compat && python3 -m venv .venv-compat
+	.venv-compat/bin/python -m pip install -q -c constraints.txt -e ".[test]" && \
+		.venv-compat/bin/python -m pip install -q "pettingzoo==1.27.*"
+	.venv-compat/bin/python -c "import pettingzoo; print('pettingzoo', pettingzoo.__version__)"
+	.venv-compat/bin/python -m pytest tests/test_env_parallel.py -s -q
+
+# Refresh constraints.txt: resolve the newest releases (torch pinned), freeze them, then run
+# `make test` to check the new pins before committing them.
+lock:
+	rm -rf .venv-lock && python3 -m venv .venv-lock
+	.venv-lock/bin/python -m pip install -q --upgrade -c constraints-latest.txt -e ".[$(ALL_EXTRAS)]"
+	{ echo "# Lock: every direct, optional and test dependency of quietsky, at the versions the"; \
+	  echo "# suite last ran with (Python 3.11, Linux x86_64). Regenerate with \`make lock\`."; \
+	  .venv-lock/bin/python -m pip freeze --exclude-editable | sed 's/^torch==.*/torch==2.13.0/'; \
+	} > constraints.txt.tmp && mv constraints.txt.tmp constraints.txt
+	rm -rf .venv-lock
+
 lint: $(PY)
 	$(PIP) -e ".[dev]"
 	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .
@@ -36,4 +65,5 @@ bench: install
 		$(VENV)/bin/quietsky bench noise-map && $(VENV)/bin/quietsky bench sim --vs-bluesky
 
 clean:
-	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .ruff_cache
+	rm -rf $(VENV) .venv-latest .venv-compat .venv-lock build dist src/*.egg-info .pytest_cache \
+		.ruff_cache

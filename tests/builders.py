@@ -145,5 +145,36 @@ def train_args(scenario, out, updates: int = 2, rho: float = 0.5) -> list[str]:
         str(updates),
         "--out",
         str(out),
+        "--threads",
+        "1",  # one thread: fast on a loaded machine too
         "--quiet",
     ]
+
+
+def small_city_toml(per_route: int = 4, spacing_s: float = 60.0) -> str:
+    """Five vertiports around a hub H, eight links, four routes through the hub and two around
+    it, ``per_route`` aircraft each: a small network with merges, crossings and reverse lanes
+    100 m apart, for CLI smoke tests that must not fly all of South Austin."""
+    V = {"H": (0.0, 0.0), "W": (-5000.0, 0.0), "E": (5000.0, 0.0), "S": (0.0, -5000.0)}
+    V["N"] = (0.0, 5000.0)
+    off = 50.0  # reverse lanes 100 m apart
+    links = {
+        "WH": ("W", "H", (-4000.0, off), (-1000.0, off)),
+        "HW": ("H", "W", (-1000.0, -off), (-4000.0, -off)),
+        "HE": ("H", "E", (1000.0, off), (4000.0, off)),
+        "EH": ("E", "H", (4000.0, -off), (1000.0, -off)),
+        "SH": ("S", "H", (off, -4000.0), (off, -1000.0)),
+        "HS": ("H", "S", (-off, -1000.0), (-off, -4000.0)),
+        "HN": ("H", "N", (off, 1000.0), (off, 4000.0)),
+        "NH": ("N", "H", (-off, 4000.0), (-off, 1000.0)),
+    }
+    routes = {
+        "WE": ["WH", "HE"],
+        "EW": ["EH", "HW"],
+        "SN": ["SH", "HN"],
+        "NS": ["NH", "HS"],
+        "WN": ["WH", "HN"],
+        "SE": ["SH", "HE"],
+    }
+    deps = [(r, k * spacing_s + 8.0 * i) for k in range(per_route) for i, r in enumerate(routes)]
+    return scenario_toml(V, links, routes, deps, radius_m=1000.0)

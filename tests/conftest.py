@@ -25,3 +25,35 @@ def sa_net(south_austin):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def city(tmp_path_factory):
+    """A small hand-built network (tests/builders.small_city_toml) for CLI smoke tests."""
+    from tests.builders import small_city_toml
+
+    p = tmp_path_factory.mktemp("scn") / "small-city.toml"
+    p.write_text(small_city_toml())
+    return p
+
+
+@pytest.fixture(scope="session")
+def crossing_path(tmp_path_factory):
+    """The two-route crossing scenario (tests/builders.crossing_toml) as a file."""
+    from tests.builders import crossing_toml
+
+    p = tmp_path_factory.mktemp("scn") / "crossing.toml"
+    p.write_text(crossing_toml())
+    return p
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoint(tmp_path_factory, crossing_path):
+    """``best.pt`` of a 2-update training run on the crossing scenario (one thread)."""
+    from quietsky.agent.ppo import Budget, make_train_config
+    from quietsky.experiments.train import run_training
+
+    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=str(crossing_path))
+    out = tmp_path_factory.mktemp("tiny-run")
+    run_training(cfg, out, Budget(updates=2))
+    return out / "best.pt"

@@ -13,7 +13,7 @@ import pytest
 
 from quietsky.network import build_network
 from quietsky.scenario import load_scenario
-from tests.builders import crossing_toml, quietsky_cmd, train_args
+from tests.builders import crossing_toml, quietsky_cmd
 
 try:
     import bluesky  # noqa: F401
@@ -122,18 +122,8 @@ def test_several_envs_run_as_processes_with_identical_results(tmp_path):
 
 
 @need
-def test_learned_policy_runs_in_bluesky_end_to_end(tmp_path):
-    p = tmp_path / "crossing.toml"
-    p.write_text(crossing_toml())
+def test_learned_policy_runs_in_bluesky_end_to_end(tmp_path, tiny_checkpoint):
     q = quietsky_cmd()
-    out = tmp_path / "run"
-    r = subprocess.run(
-        [*q, *train_args(str(p), out)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert r.returncode == 0, r.stderr
     res = {}
     for backend in ("builtin", "bluesky"):
         r = subprocess.run(
@@ -141,7 +131,7 @@ def test_learned_policy_runs_in_bluesky_end_to_end(tmp_path):
                 *q,
                 "evaluate",
                 "--policy",
-                str(out / "best.pt"),
+                str(tiny_checkpoint),
                 "--episodes",
                 "2",
                 "--greedy",

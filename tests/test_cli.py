@@ -45,10 +45,11 @@ def test_scenario_validate(tmp_path):
     assert "bad.toml" in p.stderr and "unknown link 'AASX'" in p.stderr and "line" in p.stderr
 
 
-def test_simulate_writes_results(tmp_path):
+def _simulate_writes_results(tmp_path, *scenario):
     out = tmp_path / "run"
     p = cli(
         "simulate",
+        *scenario,
         "--policy",
         "hold-lowest",
         "--episodes",
@@ -65,11 +66,40 @@ def test_simulate_writes_results(tmp_path):
     assert man["config"]["policy"] == "hold-lowest" and man["config"]["seed"] == 0
 
 
+def test_simulate_writes_results(tmp_path, city):
+    _simulate_writes_results(tmp_path, "--scenario", str(city))
+
+
+@pytest.mark.slow
+def test_simulate_writes_results_on_south_austin(tmp_path):
+    _simulate_writes_results(tmp_path)
+
+
+def test_simulate_flies_a_learned_policy_with_chosen_threads(city):
+    for threads in ("1", "auto"):
+        p = cli(
+            "simulate",
+            "--scenario",
+            str(city),
+            "--policy",
+            "pretrained:rho=0",
+            "--greedy",
+            "--episodes",
+            "1",
+            "--threads",
+            threads,
+            "--quiet",
+        )
+        assert "pretrained:rho=0 (greedy)" in p.stdout
+    p = cli("simulate", "--policy", "pretrained:rho=0", "--threads", "0", ok=False)
+    assert p.returncode == 2 and "argument --threads" in p.stderr
+
+
 def test_simulate_bad_arguments():
     p = cli("simulate", "--policy", "nonsense", "--episodes", "1", ok=False)
     assert p.returncode == 2 and "unknown policy 'nonsense'" in p.stderr
     p = cli("simulate", "--episodes", "0", ok=False)
-    assert p.returncode == 2 and "--episodes must be >= 1" in p.stderr
+    assert p.returncode == 2 and "argument --episodes: expected an integer >= 1" in p.stderr
     p = cli("simulate", "--scenario", "nowhere", ok=False)
     assert p.returncode == 2 and "no such built-in scenario" in p.stderr
 
@@ -78,3 +108,9 @@ def test_simulate_bad_arguments():
 def test_bench_sim_runs():
     p = cli("bench", "sim", "--envs", "1,2", "--min-seconds", "0.5")
     assert "aircraft-steps/s" in p.stdout
+
+
+@pytest.mark.slow
+def test_bench_eval_runs():
+    p = cli("bench", "eval", "--envs", "1", "--presets", "fast", "--min-seconds", "0.3")
+    assert "auto / all cores" in p.stdout and "fast" in p.stdout

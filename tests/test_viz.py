@@ -94,11 +94,9 @@ def test_grid_over_a_hand_built_scenario():
 # -- trajectories and replays ------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def sa_replay(tmp_path_factory):
-    out = tmp_path_factory.mktemp("replay") / "sa"
+def _replay(out, *extra):
     p = subprocess.run(
-        [*quietsky_cmd(), "replay", "--policy", "always-climb", "--out", str(out)],
+        [*quietsky_cmd(), "replay", "--policy", "always-climb", "--out", str(out), *extra],
         capture_output=True,
         text=True,
         timeout=600,
@@ -107,16 +105,30 @@ def sa_replay(tmp_path_factory):
     return out
 
 
-def test_replay_writes_gif_html_and_trajectory(sa_replay):
+@pytest.fixture(scope="module")
+def city_replay(tmp_path_factory, city):
+    return _replay(tmp_path_factory.mktemp("replay") / "city", "--scenario", str(city))
+
+
+def _check_replay(stem, scenario: str, aircraft: int, min_gif_bytes: int) -> None:
     for suffix in (".gif", ".html", ".traj.npz"):
-        assert sa_replay.with_name(sa_replay.name + suffix).exists(), suffix
-    gif = sa_replay.with_name(sa_replay.name + ".gif").read_bytes()
-    assert gif[:6] in (b"GIF87a", b"GIF89a") and len(gif) > 50_000
-    html = sa_replay.with_name(sa_replay.name + ".html").read_text()
+        assert stem.with_name(stem.name + suffix).exists(), suffix
+    gif = stem.with_name(stem.name + ".gif").read_bytes()
+    assert gif[:6] in (b"GIF87a", b"GIF89a") and len(gif) > min_gif_bytes
+    html = stem.with_name(stem.name + ".html").read_text()
     assert "http://" not in html and "https://" not in html  # nothing fetched from the network
-    traj = Trajectory.load(sa_replay.with_name(sa_replay.name + ".traj.npz"))
-    assert traj.meta["scenario"] == "south-austin" and len(set(traj.ac.tolist())) == 136
+    traj = Trajectory.load(stem.with_name(stem.name + ".traj.npz"))
+    assert traj.meta["scenario"] == scenario and len(set(traj.ac.tolist())) == aircraft
     assert traj.los_step.size > 0
+
+
+def test_replay_writes_gif_html_and_trajectory(city_replay):
+    _check_replay(city_replay, "test", 24, 10_000)
+
+
+@pytest.mark.slow
+def test_replay_of_south_austin(tmp_path):
+    _check_replay(_replay(tmp_path / "sa"), "south-austin", 136, 50_000)
 
 
 def _chromium(args, tmp_path):
@@ -140,12 +152,12 @@ def _chromium(args, tmp_path):
     )
 
 
-def test_html_replay_loads_and_draws_in_headless_chromium(sa_replay, tmp_path):
+def test_html_replay_loads_and_draws_in_headless_chromium(city_replay, tmp_path):
     if CHROMIUM is None:
         if REQUIRE_BROWSER:
             pytest.fail("chromium is required here (QUIETSKY_REQUIRE_BROWSER=1) but not found")
         pytest.skip("chromium not installed")
-    page = sa_replay.with_name(sa_replay.name + ".html").resolve().as_uri()
+    page = city_replay.with_name(city_replay.name + ".html").resolve().as_uri()
     dom = _chromium(["--dump-dom", page], tmp_path / "a").stdout
     assert "<title>quietsky replay: ready (" in dom, dom[:300]
     shot = tmp_path / "shot.png"
@@ -157,8 +169,8 @@ def test_html_replay_loads_and_draws_in_headless_chromium(sa_replay, tmp_path):
     aircraft = (np.abs(img - top).sum(axis=-1) < 40).sum()
     corridors = (np.abs(img - np.array([0xB0, 0xB0, 0xB0])).sum(axis=-1) < 20).sum()
     zones = (np.abs(img - np.array([0xE8, 0xE8, 0xE8])).sum(axis=-1) < 6).sum()
-    assert aircraft > 500, aircraft  # dozens of aircraft dots
-    assert corridors > 1000 and zones > 20000, (corridors, zones)
+    assert aircraft > 200, aircraft  # a dozen aircraft dots (~600 pixels when written)
+    assert corridors > 500 and zones > 20000, (corridors, zones)
 
 
 def test_trajectory_round_trip_and_bad_files(tmp_path):
@@ -180,7 +192,7 @@ def test_trajectory_round_trip_and_bad_files(tmp_path):
         Trajectory.load(tmp_path / "bad.npz")
 
 
-def test_noise_map_compare_cli(tmp_path):
+def test_noise_map_compare_cli(tmp_path, city):
     out = tmp_path / "nm"
     p = subprocess.run(
         [
@@ -190,8 +202,10 @@ def test_noise_map_compare_cli(tmp_path):
             "hold-lowest",
             "--compare",
             "always-climb",
+            "--scenario",
+            str(city),
             "--grid-m",
-            "500",
+            "200",
             "--out",
             str(out),
         ],
