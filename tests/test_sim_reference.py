@@ -143,7 +143,6 @@ def permute_slots(sim, perm):
         v = getattr(st, f.name)
         if isinstance(v, np.ndarray) and v.shape[:2] == (sim.num_envs, A) and v.ndim == 2:
             setattr(st, f.name, v[:, perm].copy())
-    st.pair_los = st.pair_los[:, perm][:, :, perm].copy()
     inv = np.argsort(perm)
     i, j = inv[st.cand_i], inv[st.cand_j]
     st.cand_i, st.cand_j = np.minimum(i, j), np.maximum(i, j)

@@ -22,13 +22,10 @@ def round_robin_by_first_link(
     routes: Sequence[Route], spacing_s: float, start_s: float = 0.0, id_prefix: str = "P"
 ) -> tuple[Departure, ...]:
     """Departures sorted by (time_s, index) for the given routes' demand."""
-    left = {r.od: r.demand for r in routes}
-    order: list[Route] = []  # aircraft index -> route
-    while any(left.values()):
-        for r in routes:
-            if left[r.od] > 0:
-                order.append(r)
-                left[r.od] -= 1
+    # sweep k gives route r its (k+1)-th aircraft if its demand exceeds k, in file order:
+    # aircraft indices follow the keys (k, position); one sort, linear in the aircraft count
+    keys = sorted((k, i) for i, r in enumerate(routes) for k in range(r.demand))
+    order: list[Route] = [routes[i] for _, i in keys]  # aircraft index -> route
     by_link: dict[str, int] = defaultdict(int)
     deps = []
     for index, r in enumerate(order):

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from quietsky import metrics as M
+from quietsky.errors import ConfigError
 from quietsky.network import Network
 from quietsky.noise import npd_curve
 from quietsky.sim.atmosphere import TasTable
@@ -43,6 +44,18 @@ from quietsky.sim.state import WorldState, allocate, clear_slots, reset_envs
 from quietsky.sim.traffic import release_holds, spawn_departures
 from quietsky.units import KT_TO_MPS
 
+#: The neighbour list's per-pair arrays (filtered together when slots are freed).
+CAND_FIELDS = (
+    "cand_e",
+    "cand_i",
+    "cand_j",
+    "cand_fi",
+    "cand_fj",
+    "cand_d2_m2",
+    "cand_dz_m",
+    "cand_los",
+)
+
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -56,17 +69,17 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
-            raise ValueError(f"substeps must be an integer >= 1, got {self.substeps!r}")
+            raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
         if not self.decision_interval_s > 0:
-            raise ValueError(f"decision_interval_s must be > 0, got {self.decision_interval_s!r}")
+            raise ConfigError(f"decision_interval_s must be > 0, got {self.decision_interval_s!r}")
         if not self.max_episode_s > 0:
-            raise ValueError(f"max_episode_s must be > 0, got {self.max_episode_s!r}")
+            raise ConfigError(f"max_episode_s must be > 0, got {self.max_episode_s!r}")
         if not (isinstance(self.neighbour_list_steps, int) and self.neighbour_list_steps >= 1):
-            raise ValueError(
+            raise ConfigError(
                 f"neighbour_list_steps must be an integer >= 1, got {self.neighbour_list_steps!r}"
             )
         if self.max_aircraft is not None and self.max_aircraft < 1:
-            raise ValueError(f"max_aircraft must be >= 1, got {self.max_aircraft!r}")
+            raise ConfigError(f"max_aircraft must be >= 1, got {self.max_aircraft!r}")
 
     @property
     def dt_s(self) -> float:
@@ -251,7 +264,7 @@ class Simulator:
         gone = st.done_now
         flat = gone.reshape(-1)
         keep = ~(flat[st.cand_fi] | flat[st.cand_fj])
-        for name in ("cand_e", "cand_i", "cand_j", "cand_fi", "cand_fj", "cand_d2_m2", "cand_dz_m"):
+        for name in CAND_FIELDS:
             setattr(st, name, getattr(st, name)[keep])
         e, a = np.nonzero(gone)
         clear_slots(st, e, a)
@@ -306,21 +319,22 @@ class Simulator:
         return zi1
 
     def _near_pairs(self, mo: StepMotion):
-        """Neighbour pairs, both airborne, that can come within d_los during this step."""
+        """Neighbour pairs, both airborne, that can come within d_los during this step:
+        ``(e, i, j, index into the neighbour list)``."""
         st = self.state
         acted = st.acted.reshape(-1)  # = mo.act, over all slots
-        near = (
+        near = np.flatnonzero(
             (st.cand_d2_m2 < self.step_radius_h_m**2)
             & (np.abs(st.cand_dz_m) < self.step_radius_v_m)
             & acted[st.cand_fi]
             & acted[st.cand_fj]
         )
-        return st.cand_e[near], st.cand_i[near], st.cand_j[near]
+        return st.cand_e[near], st.cand_i[near], st.cand_j[near], near
 
     def _clean_los(self, mo: StepMotion, near) -> None:
         """Continuous LOS over the substeps for the pairs that can reach d_los."""
         st, net = self.state, self.net
-        pe, pi, pj = near
+        pe, pi, pj, idx = near
         if pe.size == 0:
             return
         n = pe.size
@@ -340,7 +354,7 @@ class Simulator:
             (rx[:-1], ry[:-1], rz[:-1]), (rx[1:], ry[1:], rz[1:]), self.config.dt_s, self.d_los_m
         )
         end_in = both & (rx[1:] ** 2 + ry[1:] ** 2 + rz[1:] ** 2 < self.d_los_m**2)
-        start_in = np.concatenate([st.pair_los[pe, pi, pj][None], end_in[:-1]])
+        start_in = np.concatenate([st.cand_los[idx][None], end_in[:-1]])
         onsets = (both & (d_min < self.d_los_m) & ~start_in).sum(axis=0)
         M.accumulate_los(
             self.metrics,
@@ -349,7 +363,7 @@ class Simulator:
             np.where(both, t_los, 0.0).sum(axis=0),
             np.where(both, d_min, np.inf).min(axis=0),
         )
-        st.pair_los[pe, pi, pj] = end_in[-1]
+        st.cand_los[idx] = end_in[-1]
 
     def _paper_samples(self, hi: int, act: np.ndarray, zi: np.ndarray, near) -> None:
         """Decision-time samples of the paper protocol; ``near``: the pairs that could reach
@@ -365,7 +379,7 @@ class Simulator:
             self.metrics, act, energy, net.zb_vport[zi], self._link_zone(zi), net.zone_ambient_db
         )
         flag = np.zeros(act.shape, dtype=bool)
-        ce, ci, cj = near
+        ce, ci, cj, _ = near
         if ce.size:
             dx = st.x_m[ce, ci] - st.x_m[ce, cj]
             dy = st.y_m[ce, ci] - st.y_m[ce, cj]
@@ -440,10 +454,15 @@ class Simulator:
         st = self.state
         st.cand_age += 1
         hi = self.window()
+        A = st.max_aircraft
+        los_keys = (st.cand_e[st.cand_los] * A + st.cand_i[st.cand_los]) * A + st.cand_j[
+            st.cand_los
+        ]
         if hi == 0:
             st.cand_age = 0
             st.cand_e = st.cand_i = st.cand_j = np.zeros(0, dtype=np.int64)
             st.cand_fi = st.cand_fj = st.cand_e
+            st.cand_los = np.zeros(0, dtype=bool)
         elif released is None or st.cand_age >= self.config.neighbour_list_steps:
             st.cand_age = 0
             st.cand_e, st.cand_i, st.cand_j = close_pairs(
@@ -454,6 +473,9 @@ class Simulator:
                 self.list_radius_h_m,
                 self.list_radius_v_m,
             )
+            # a pair in LOS is within d_los, so the rebuilt list holds it: carry its flag
+            keys = (st.cand_e * A + st.cand_i) * A + st.cand_j
+            st.cand_los = np.isin(keys, los_keys) if los_keys.size else np.zeros(keys.size, bool)
         elif released[0].size:
             ne, ni, nj = pairs_with(
                 st.x_m[:, :hi],
@@ -468,7 +490,7 @@ class Simulator:
             st.cand_e = np.concatenate([st.cand_e, ne])
             st.cand_i = np.concatenate([st.cand_i, ni])
             st.cand_j = np.concatenate([st.cand_j, nj])
-        A = st.max_aircraft
+            st.cand_los = np.concatenate([st.cand_los, np.zeros(ne.size, dtype=bool)])
         st.cand_fi = st.cand_e * A + st.cand_i
         st.cand_fj = st.cand_e * A + st.cand_j
         fi, fj = st.cand_fi, st.cand_fj

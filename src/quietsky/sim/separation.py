@@ -56,6 +56,40 @@ def close_pairs(
     return fe[p], np.minimum(i, j), np.maximum(i, j)
 
 
+def cross_pairs(
+    e_p: np.ndarray,
+    x_p: np.ndarray,
+    y_p: np.ndarray,
+    e_q: np.ndarray,
+    x_q: np.ndarray,
+    y_q: np.ndarray,
+    radius_m: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``(p, q)`` of points of set P and set Q in the same env closer than
+    ``radius_m`` horizontally (metres; env arrays int). Sort and sweep in x, as
+    :func:`close_pairs`: the work grows with the pairs less than the radius apart in x, never
+    with |P| x |Q|."""
+    empty = np.zeros(0, dtype=np.int64)
+    if e_p.size == 0 or e_q.size == 0 or not radius_m > 0:
+        return empty, empty
+    lo = min(float(x_p.min()), float(x_q.min()))
+    span = max(float(x_p.max()), float(x_q.max())) - lo + 2.0 * radius_m + 1.0
+    key_q = e_q * span + (x_q - lo)
+    order = np.argsort(key_q, kind="stable")
+    key_q = key_q[order]
+    key_p = e_p * span + (x_p - lo)
+    start = np.searchsorted(key_q, key_p - radius_m, side="left")
+    stop = np.searchsorted(key_q, key_p + radius_m, side="right")
+    counts = stop - start
+    total = int(counts.sum())
+    p = np.repeat(np.arange(e_p.size), counts)
+    q = order[start[p] + np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)]
+    dx = x_p[p] - x_q[q]
+    dy = y_p[p] - y_q[q]
+    ok = (dx * dx + dy * dy < radius_m * radius_m) & (e_p[p] == e_q[q])
+    return p[ok], q[ok]
+
+
 def los_in_interval(
     r0: tuple[np.ndarray, np.ndarray, np.ndarray],
     r1: tuple[np.ndarray, np.ndarray, np.ndarray],

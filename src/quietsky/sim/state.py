@@ -43,10 +43,8 @@ class WorldState:
     last_effective: np.ndarray  # int8, last command that took effect, 1 if none
     t_spawn_s: np.ndarray  # s, time the aircraft was created on the ground
     t_takeoff_s: np.ndarray  # s, take-off time (nan while waiting)
-    # -- per pair [E, A, A] --------------------------------------------------------------------
-    pair_los: np.ndarray  # bool, pair (i < j) in loss of separation at the last sample
     # -- neighbour list: every pair that can come within the neighbour radius before the list
-    # is rebuilt (sparse, i < j) ------------------------------------------------------------------
+    # is rebuilt (sparse, i < j; memory grows with nearby pairs, never with A^2) ----------------
     cand_e: np.ndarray  # [P] int
     cand_i: np.ndarray  # [P] int
     cand_j: np.ndarray  # [P] int
@@ -54,6 +52,7 @@ class WorldState:
     cand_fj: np.ndarray  # [P] int, flat index e * A + j
     cand_d2_m2: np.ndarray  # [P] squared horizontal distance at the last decision time, m^2
     cand_dz_m: np.ndarray  # [P] altitude of i minus altitude of j at the last decision time, m
+    cand_los: np.ndarray  # [P] bool, the pair was in loss of separation at the last sample
     cand_age: int  # decision steps since the list was rebuilt
 
     @property
@@ -130,7 +129,6 @@ def allocate(num_envs: int, max_aircraft: int) -> WorldState:
         finished=np.zeros(E, dtype=bool),
         truncated=np.zeros(E, dtype=bool),
         steps=np.zeros(E, dtype=np.int64),
-        pair_los=np.zeros((E, A, A), dtype=bool),
         cand_e=empty,
         cand_i=empty,
         cand_j=empty,
@@ -138,6 +136,7 @@ def allocate(num_envs: int, max_aircraft: int) -> WorldState:
         cand_fj=empty,
         cand_d2_m2=np.zeros(0),
         cand_dz_m=np.zeros(0),
+        cand_los=np.zeros(0, dtype=bool),
         cand_age=0,
         **slot,
     )
@@ -151,12 +150,12 @@ def reset_envs(state: WorldState, envs: np.ndarray) -> None:
         getattr(state, k)[envs] = 0
     state.finished[envs] = False
     state.truncated[envs] = False
-    state.pair_los[envs] = False
+    if state.cand_los.size:  # the reset envs' pairs are gone
+        state.cand_los &= ~envs[state.cand_e]
 
 
 def clear_slots(state: WorldState, e: np.ndarray, a: np.ndarray) -> None:
-    """Free the slots ``(e, a)`` (index arrays)."""
+    """Free the slots ``(e, a)`` (index arrays); their neighbour pairs are dropped by the
+    caller."""
     for k, v in _SLOT_DEFAULTS.items():
         getattr(state, k)[e, a] = v
-    state.pair_los[e, a, :] = False
-    state.pair_los[e, :, a] = False

@@ -14,10 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from quietsky.errors import QuietskyError
+from quietsky.sim.separation import cross_pairs
 from quietsky.sim.state import WorldState
 
 
-class CapacityError(RuntimeError):
+class CapacityError(QuietskyError, RuntimeError):
     """More simultaneous aircraft than the state has slots for."""
 
 
@@ -68,25 +70,36 @@ def release_holds(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Let waiting departures take off where no airborne aircraft is within the hold distance.
 
-    Returns the released slots ``(e, a)``.
+    Waiting aircraft sit at their routes' first waypoints, so they are handled per spawn point
+    (all waiting aircraft at one point share its neighbours): the work grows with the waiting
+    aircraft and the airborne ones near a spawn point, never with their product. Returns the
+    released slots ``(e, a)``.
     """
     waiting = state.used[:, :hi] & ~state.airborne[:, :hi] & ~state.done_now[:, :hi]
     we, wa = np.nonzero(waiting)
     if we.size == 0:
         return we, wa
-    h2 = hold_distance_m * hold_distance_m
     wx, wy = state.x_m[we, wa], state.y_m[we, wa]
-    dx = state.x_m[we, :hi] - wx[:, None]
-    dy = state.y_m[we, :hi] - wy[:, None]
-    near = dx * dx + dy * dy < h2  # [Nw, hi]: slots of the same env within the hold distance
-    blocked = (state.airborne[we, :hi] & near).any(axis=1)
+    points = np.stack([we.astype(np.float64), wx, wy], axis=1)
+    _, first, group = np.unique(points, axis=0, return_index=True, return_inverse=True)
+    group = group.reshape(-1)
+    ge, gx, gy = we[first], wx[first], wy[first]
+    ae, aa = np.nonzero(state.airborne[:, :hi])
+    g, _ = cross_pairs(ge, gx, gy, ae, state.x_m[ae, aa], state.y_m[ae, aa], hold_distance_m)
+    g_blocked = np.zeros(ge.size, dtype=bool)
+    g_blocked[g] = True
+    blocked = g_blocked[group]
     if we.size > 1:
         # one pass of schedule order among the releasable: an earlier-scheduled releasable
-        # neighbour goes first
-        releasable = np.zeros_like(waiting)
-        releasable[we, wa] = ~blocked
-        earlier = state.ac[we, :hi] < state.ac[we, wa][:, None]
-        blocked |= (releasable[we] & earlier & near).any(axis=1)
+        # neighbour (at this spawn point or one within the hold distance) goes first
+        ac = state.ac[we, wa]
+        none = np.iinfo(np.int64).max
+        first_ac = np.full(ge.size, none, dtype=np.int64)
+        np.minimum.at(first_ac, group[~blocked], ac[~blocked])
+        p, q = cross_pairs(ge, gx, gy, ge, gx, gy, hold_distance_m)  # p == q included
+        near_first = np.full(ge.size, none, dtype=np.int64)
+        np.minimum.at(near_first, p, first_ac[q])
+        blocked |= near_first[group] < ac
     go = ~blocked
     e, a = we[go], wa[go]
     state.airborne[e, a] = True
