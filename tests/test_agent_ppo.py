@@ -180,7 +180,7 @@ def test_presets_and_config_validation():
 def test_budget():
     with pytest.raises(ValueError, match="give a budget"):
         Budget()
-    with pytest.raises(ValueError, match="> 0"):
+    with pytest.raises(ValueError, match=r"must be in \(0, "):
         Budget(updates=0)
     b = Budget(updates=3, minutes=1.0)
     assert not b.spent(2, 100, 10.0) and b.spent(3, 100, 10.0) and b.spent(1, 1, 61.0)

@@ -254,4 +254,4 @@ def test_cli_train_and_evaluate(crossing, tmp_path):
     p = subprocess.run(
         [*Q, "train", "--rho", "1.5", "--updates", "1"], capture_output=True, text=True
     )
-    assert p.returncode == 2 and "rho must be a number in [0, 1]" in p.stderr
+    assert p.returncode == 2 and "argument --rho: expected a finite number in [0, 1]" in p.stderr

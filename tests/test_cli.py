@@ -99,7 +99,7 @@ def test_simulate_bad_arguments():
     p = cli("simulate", "--policy", "nonsense", "--episodes", "1", ok=False)
     assert p.returncode == 2 and "unknown policy 'nonsense'" in p.stderr
     p = cli("simulate", "--episodes", "0", ok=False)
-    assert p.returncode == 2 and "argument --episodes: expected an integer >= 1" in p.stderr
+    assert p.returncode == 2 and "argument --episodes: expected an integer in [1, " in p.stderr
     p = cli("simulate", "--scenario", "nowhere", ok=False)
     assert p.returncode == 2 and "no such built-in scenario" in p.stderr
 

@@ -171,7 +171,7 @@ def test_bad_rho_ranges(text, match):
 
 
 def test_bad_sweep_arguments(scenario, tmp_path):
-    with pytest.raises(SweepError, match="seeds must be an integer >= 1"):
+    with pytest.raises(SweepError, match=r"seeds must be an integer in \[1, "):
         SweepConfig(rhos=(0.0,), seeds=0)
     with pytest.raises(SweepError, match="unknown backend 'spark'"):
         run_sweep(tiny(scenario), tmp_path, backend="spark")
@@ -179,8 +179,8 @@ def test_bad_sweep_arguments(scenario, tmp_path):
     for args, match in (
         (["--rho", "1:0:0.1"], "empty range"),
         (["--rho", "0:1.5:0.5"], r"must be in [0, 1]"),
-        (["--seeds", "0"], "seeds must be an integer >= 1"),
-        (["--backend", "dask"], "unknown backend 'dask'; expected local or ray"),
+        (["--seeds", "0"], "argument --seeds: expected an integer in [1, "),
+        (["--backend", "dask"], "argument --backend: invalid choice: 'dask'"),
     ):
         p = subprocess.run(
             [*cli, "sweep", *args, "--out", str(tmp_path / "x")], capture_output=True, text=True

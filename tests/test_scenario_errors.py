@@ -156,7 +156,13 @@ def test_link_coordinates_out_of_range(tmp_path):
 @pytest.mark.parametrize("layers", ["[1000, 1000, 2000]", "[1500, 1000]", "[0, 1000]"])
 def test_layers_not_strictly_increasing(tmp_path, layers):
     text = BASE.replace("altitudes_ft = [1000, 1500, 2000]", f"altitudes_ft = {layers}")
-    fails(text, tmp_path, r"\[layers\]", "key 'altitudes_ft'", "(strictly increasing|> 0 ft)")
+    fails(
+        text,
+        tmp_path,
+        r"\[layers\]",
+        "key 'altitudes_ft'",
+        "(strictly increasing|altitudes in \\(0)",
+    )
 
 
 def test_missing_row_key(tmp_path):

@@ -188,7 +188,7 @@ def test_trajectory_round_trip_and_bad_files(tmp_path):
     assert all(np.array_equal(getattr(back, k), getattr(traj, k)) for k in ("step", "ac", "x_m"))
     assert res["scalars"]["aircraft_done"] == 2
     (tmp_path / "bad.npz").write_bytes(b"nope")
-    with pytest.raises(ValueError, match="not a quietsky trajectory"):
+    with pytest.raises(ValueError, match="not a readable quietsky trajectory"):
         Trajectory.load(tmp_path / "bad.npz")
 
 
@@ -245,4 +245,4 @@ def test_noise_map_compare_cli(tmp_path, city):
         capture_output=True,
         text=True,
     )
-    assert p.returncode == 2 and "--grid-m must be > 0" in p.stderr
+    assert p.returncode == 2 and "argument --grid-m: expected a finite number in (0" in p.stderr

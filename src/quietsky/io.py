@@ -1,13 +1,21 @@
-"""Atomic file output: results are either complete on disk or absent, never half-written."""
+"""Atomic file output: results are either complete on disk or absent, never half-written.
+
+JSON files are strict JSON: a non-finite number (e.g. the mean of no values, or the minimum
+separation of an episode without pairs) is written as one of the strings ``"NaN"``,
+``"Infinity"``, ``"-Infinity"`` (which ``float()`` reads back exactly), never as the bare
+``NaN`` that JSON parsers other than Python's reject. :func:`read_number` undoes it.
+"""
 
 from __future__ import annotations
 
 import csv
 import io
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -45,9 +53,37 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
 
 
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> Path:
-    return atomic_write_text(
-        path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n"
-    )
+    return atomic_write_text(path, json_text(obj))
+
+
+def json_text(obj: Any) -> str:
+    """Strict JSON (non-finite numbers as strings), keys sorted, two-space indent."""
+    return json.dumps(finite_json(obj), indent=2, sort_keys=True, allow_nan=False) + "\n"
+
+
+NON_FINITE = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
+
+
+def read_number(v: Any) -> Any:
+    """A value read from our JSON: the non-finite strings back to floats, others as they are."""
+    return NON_FINITE.get(v, v) if isinstance(v, str) else v
+
+
+def finite_json(o: Any) -> Any:
+    """``o`` with numpy values made plain and every non-finite float written as a string."""
+    if isinstance(o, float):
+        if math.isfinite(o):
+            return o
+        return "NaN" if math.isnan(o) else ("Infinity" if o > 0 else "-Infinity")
+    if isinstance(o, Mapping):
+        return {str(k) if not isinstance(k, str) else k: finite_json(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [finite_json(v) for v in o]
+    if isinstance(o, (str, int, bool)) or o is None:
+        return o
+    if is_dataclass(o) and not isinstance(o, type):
+        return finite_json(asdict(o))
+    return finite_json(_json_default(o))
 
 
 def atomic_write_csv(
@@ -70,8 +106,19 @@ def _csv_value(v: Any) -> Any:
 
 
 def _json_default(o: Any) -> Any:
-    if hasattr(o, "tolist"):
+    if hasattr(o, "tolist"):  # numpy arrays and scalars
         return o.tolist()
     if isinstance(o, Path):
         return str(o)
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from quietsky.errors import QuietskyError
 from quietsky.scenario import NPDCurve
 
 NPD_VALID_RANGE_FT = (200.0, 20_000.0)
@@ -45,7 +46,7 @@ BUILTIN_NPD: dict[str, NPDCurve] = {
 TEN_LOG10_HOUR = 10.0 * np.log10(3600.0)  # 35.563 dB: sum of SELs -> one-hour Leq
 
 
-class NPDUnavailableError(KeyError):
+class NPDUnavailableError(QuietskyError, KeyError):
     """An NPD condition whose coefficients are neither built in nor given by the scenario."""
 
     def __str__(self) -> str:  # KeyError would quote the message
@@ -162,6 +163,8 @@ def closest_approach(
     """
     R = receivers_xy.shape[0]
     F = seg_a.shape[0]
+    # a chunk's working arrays are [chunk, F, S, 3]: keep them near 2e7 elements
+    chunk = max(1, min(chunk, int(2e7 // max(1, F * seg_a.shape[1] * 3))))
     slant = np.empty((R, F))
     elev = np.empty((R, F))
     d = seg_b - seg_a  # [F, S, 3]

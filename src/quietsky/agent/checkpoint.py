@@ -7,12 +7,20 @@ full env state. Loading uses ``torch.load(weights_only=True)``, which refuses an
 would execute code, so a checkpoint from elsewhere cannot run code on this machine. Files are
 written to a temporary file in the same directory and renamed, so a crash never leaves a
 half-written checkpoint behind.
+
+Integrity: every checkpoint carries ``sha256``, a digest of its whole content (every tensor's
+dtype, shape and bytes, every other value, in key order: :func:`content_digest`), and loading
+recomputes it, so flipped bytes are refused rather than evaluated. (Checkpoints written before
+the digest existed load without that check.) Policies are also refused when a weight is not
+finite or larger in magnitude than :data:`WEIGHT_LIMIT` (:func:`check_weights`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import pickle
+import struct
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -20,19 +28,75 @@ from typing import Any
 import numpy as np
 import torch
 
+from quietsky.errors import QuietskyError
 from quietsky.io import atomic_write_bytes
 
 FORMAT = "quietsky-checkpoint/1"
+#: Largest weight magnitude a policy may hold; trained D2MAV-A weights stay below ~10.
+WEIGHT_LIMIT = 1.0e4
 
 
-class CheckpointError(RuntimeError):
+class CheckpointError(QuietskyError, RuntimeError):
     """A checkpoint is missing, unreadable, of another format or does not fit the run."""
 
 
+def content_digest(obj: Any) -> str:
+    """SHA-256 of a checkpoint's content: tensors by dtype, shape and bytes, other values by
+    type and value, dicts in sorted key order."""
+    h = hashlib.sha256()
+    _digest(obj, h)
+    return h.hexdigest()
+
+
+def _digest(o: Any, h) -> None:
+    if isinstance(o, dict):
+        h.update(b"d%d" % len(o))
+        for k in sorted(o, key=str):
+            _digest(str(k), h)
+            _digest(o[k], h)
+    elif isinstance(o, (list, tuple)):
+        h.update(b"l%d" % len(o))
+        for v in o:
+            _digest(v, h)
+    elif isinstance(o, torch.Tensor):
+        t = o.detach().cpu().contiguous().reshape(-1)
+        h.update(f"t{t.dtype}{tuple(o.shape)}".encode())
+        h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+    elif isinstance(o, bool) or o is None:
+        h.update(repr(o).encode())
+    elif isinstance(o, int):
+        h.update(b"i" + str(o).encode())
+    elif isinstance(o, float):
+        h.update(b"f" + struct.pack("<d", o))
+    elif isinstance(o, str):
+        b = o.encode()
+        h.update(b"s%d:" % len(b) + b)
+    elif isinstance(o, bytes):
+        h.update(b"b%d:" % len(o) + o)
+    else:
+        h.update(f"?{type(o).__name__}:{o!r}".encode())
+
+
 def save_checkpoint(path: str | Path, payload: dict[str, Any]) -> Path:
+    body = {"format": FORMAT, **{k: v for k, v in payload.items() if k != "sha256"}}
     buf = io.BytesIO()
-    torch.save({"format": FORMAT, **payload}, buf)
+    torch.save({**body, "sha256": content_digest(body)}, buf)
     return atomic_write_bytes(path, buf.getvalue())
+
+
+def check_weights(state: dict[str, torch.Tensor], where: str) -> None:
+    """Refuse a model state with a non-finite weight or one beyond :data:`WEIGHT_LIMIT`."""
+    for name, t in state.items():
+        if not torch.is_floating_point(t) or not t.numel():
+            continue
+        if not bool(torch.isfinite(t).all()):
+            raise CheckpointError(f"{where}: weight {name!r} holds non-finite values; refused")
+        big = float(t.abs().max())
+        if big > WEIGHT_LIMIT:
+            raise CheckpointError(
+                f"{where}: weight {name!r} reaches |w| = {big:.3g}, beyond {WEIGHT_LIMIT:g} "
+                "(no trained policy comes close); the file is corrupt or not a policy"
+            )
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -60,6 +124,12 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise CheckpointError(f"{path}: expected format {FORMAT!r}, found {found!r}")
+    recorded = data.pop("sha256", None)
+    if recorded is not None and recorded != content_digest(data):
+        raise CheckpointError(
+            f"{path}: content does not match its recorded SHA-256 (the file was damaged or "
+            "edited after it was written); refused"
+        )
     return data
 
 

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from quietsky.errors import ConfigError
+
 
 @dataclass(frozen=True)
 class ModelConfig:
@@ -41,7 +43,7 @@ class ModelConfig:
         for name in ("own_features", "intruder_features", "hidden", "trunk", "num_actions"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
 
 
 class D2MAVA(nn.Module):

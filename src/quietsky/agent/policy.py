@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from quietsky.agent.checkpoint import CheckpointError, load_checkpoint
+from quietsky.agent.checkpoint import CheckpointError, check_weights, load_checkpoint
 from quietsky.agent.model import D2MAVA, ModelConfig
 from quietsky.agent.ppo import TrainConfig, observation_tensors
 from quietsky.agent.threads import auto_threads, macs_per_row
@@ -91,6 +91,9 @@ def load_policy(
     except (KeyError, TypeError, ValueError) as e:
         raise CheckpointError(f"{path}: checkpoint configuration is invalid: {e}") from None
     model = D2MAVA(mcfg)
+    if not isinstance(ck.get("model"), dict):
+        raise CheckpointError(f"{path}: checkpoint holds no model weights")
+    check_weights(ck["model"], str(path))
     try:
         model.load_state_dict(ck["model"])
     except (RuntimeError, KeyError) as e:

@@ -54,10 +54,13 @@ from quietsky.agent.checkpoint import (
     set_rng_state,
     tensors_to_arrays,
 )
+from quietsky.agent.device import check_device
 from quietsky.agent.model import D2MAVA, ModelConfig
 from quietsky.agent.threads import auto_threads, macs_per_row
 from quietsky.env.observation import Observation
 from quietsky.env.vector import ENV_PRESETS, EnvConfig, VectorEnv
+from quietsky.errors import ConfigError
+from quietsky.limits import MAX_MINUTES
 
 # ---------------------------------------------------------------------------------------------
 # Configuration
@@ -105,14 +108,14 @@ class PPOConfig:
         for name in ints:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
         if self.value_loss not in ("mse", "huber"):
-            raise ValueError(f"value_loss must be 'mse' or 'huber', got {self.value_loss!r}")
+            raise ConfigError(f"value_loss must be 'mse' or 'huber', got {self.value_loss!r}")
         for name in ("gamma", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
+                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
         if not self.learning_rate > 0:
-            raise ValueError(f"learning_rate must be > 0, got {self.learning_rate!r}")
+            raise ConfigError(f"learning_rate must be > 0, got {self.learning_rate!r}")
 
     @property
     def model(self) -> ModelConfig:
@@ -179,9 +182,9 @@ def make_train_config(
 ) -> TrainConfig:
     """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``."""
     if preset not in PPO_PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
+        raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
     if env_preset not in ENV_PRESETS:
-        raise ValueError(
+        raise ConfigError(
             f"unknown env preset {env_preset!r}; expected one of {', '.join(ENV_PRESETS)}"
         )
     env = ENV_PRESETS[env_preset].with_(rho=rho, **env_overrides)
@@ -201,11 +204,16 @@ class Budget:
 
     def __post_init__(self) -> None:
         if self.updates is None and self.env_steps is None and self.minutes is None:
-            raise ValueError("give a budget: updates, env_steps or minutes")
-        for name in ("updates", "env_steps", "minutes"):
+            raise ConfigError("give a budget: updates, env_steps or minutes")
+        limits = {"updates": 10**9, "env_steps": 10**15, "minutes": MAX_MINUTES}
+        for name, limit in limits.items():
             v = getattr(self, name)
-            if v is not None and not v > 0:
-                raise ValueError(f"budget {name} must be > 0, got {v!r}")
+            if v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"budget {name} must be a finite number, got {v!r}")
+            if not 0 < v <= limit:
+                raise ConfigError(f"budget {name} must be in (0, {limit:g}], got {v!r}")
 
     def spent(self, update: int, env_steps: int, seconds: float) -> bool:
         return (
@@ -374,19 +382,21 @@ def train(
     on_update: Callable[[dict], None] | None = None,
     evaluate: Callable[[D2MAVA, TrainConfig, int], dict] | None = None,
     logger=None,
+    allow_scenario_change: bool = False,
 ) -> TrainResult:
-    """Train until ``budget`` is spent; everything goes to ``out_dir``.
+    """Train until ``budget`` is spent (a fresh run makes at least one update); everything goes
+    to ``out_dir``.
 
     ``evaluate(model, cfg, update) -> dict`` (with ``return_per_aircraft``) runs the periodic
     evaluation; ``logger`` receives ``log(row: dict, step: int)`` calls (TensorBoard, CSV).
+    A resume refuses a scenario whose content changed since the checkpoint unless
+    ``allow_scenario_change``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ppo = cfg.ppo
-    dev = torch.device(device)
+    dev = check_device(device)
     if dev.type == "cuda":
-        if not torch.cuda.is_available():
-            raise ValueError(f"device {device!r} asked for, but torch sees no CUDA GPU")
         # deterministic cuBLAS needs a fixed workspace (set before the first CUDA call)
         os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
     torch.set_num_threads(ppo.num_threads)
@@ -395,6 +405,7 @@ def train(
     # -- setup (fresh or from last.pt) --------------------------------------------------------
     env = VectorEnv(cfg.env, ppo.num_envs)
     E, A = env.num_envs, env.max_aircraft
+    scenario_sha = env.net.scenario.content_hash()
     model = new_model(cfg, dev)
     optimizer = torch.optim.Adam(model.parameters(), lr=ppo.learning_rate, eps=ppo.adam_eps)
     generator = torch.Generator(device=dev).manual_seed(cfg.seed)
@@ -413,7 +424,7 @@ def train(
     last_path = out / "last.pt"
     if resume and last_path.exists():
         ck = load_checkpoint(last_path)
-        _check_resume(ck, cfg, last_path)
+        _check_resume(ck, cfg, last_path, scenario_sha, allow_scenario_change)
         model.load_state_dict(ck["model"])
         optimizer.load_state_dict(ck["optimizer"])
         set_rng_state(rng, ck["rng"]["numpy"])
@@ -421,12 +432,22 @@ def train(
         torch.set_rng_state(ck["rng"]["torch"])
         prog = dict(ck["progress"])
         history, evals = list(ck["history"]), list(ck["evals"])
-        obs = env.set_state(tensors_to_arrays(ck["env_state"]))
+        try:
+            obs = env.set_state(tensors_to_arrays(ck["env_state"]))
+        except (ValueError, KeyError, IndexError) as e:
+            raise CheckpointError(
+                f"{last_path}: the saved env state does not fit the scenario as it is now "
+                f"({str(e).splitlines()[0]}); the run cannot resume on it"
+            ) from None
     else:
         obs, _ = env.reset(seed=cfg.seed)
     t_start = time.perf_counter() - prog["seconds"]
 
-    while not budget.spent(prog["update"], prog["env_steps"], time.perf_counter() - t_start):
+    first = prog["update"] == 0
+    while first or not budget.spent(
+        prog["update"], prog["env_steps"], time.perf_counter() - t_start
+    ):
+        first = False
         if ppo.anneal_lr and budget.updates:
             frac = 1.0 - prog["update"] / budget.updates
             optimizer.param_groups[0]["lr"] = frac * ppo.learning_rate
@@ -585,6 +606,7 @@ def train(
                     {
                         "kind": "policy",
                         **model_payload(model, cfg),
+                        "scenario_sha256": scenario_sha,
                         "eval": ev,
                         "progress": dict(prog),
                     },
@@ -598,6 +620,7 @@ def train(
                 {
                     "kind": "train",
                     **model_payload(model, cfg),
+                    "scenario_sha256": scenario_sha,
                     "optimizer": optimizer.state_dict(),
                     "rng": {
                         "numpy": rng_state(rng),
@@ -628,9 +651,19 @@ def _explained_variance(v: np.ndarray, r: np.ndarray) -> float:
     return float(1.0 - np.var(r - v) / var) if var > 0 else float("nan")
 
 
-def _check_resume(ck: dict, cfg: TrainConfig, path: Path) -> None:
+def _check_resume(
+    ck: dict, cfg: TrainConfig, path: Path, scenario_sha: str, allow_scenario_change: bool
+) -> None:
     if ck.get("kind") != "train":
         raise CheckpointError(f"{path}: a {ck.get('kind')!r} checkpoint cannot be resumed")
+    saved_sha = ck.get("scenario_sha256")
+    if saved_sha is not None and saved_sha != scenario_sha and not allow_scenario_change:
+        raise CheckpointError(
+            f"{path}: the scenario {cfg.env.scenario!r} changed since this run was checkpointed "
+            f"(content SHA-256 {saved_sha[:12]}... then, {scenario_sha[:12]}... now); resuming "
+            "would mix two scenarios in one policy. Restore the scenario, train into another "
+            "--out, or pass --allow-scenario-change"
+        )
     saved = TrainConfig.from_dict(ck["config"])
     if saved != cfg:
         diff = [

@@ -20,6 +20,8 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from quietsky.errors import ConfigError
+
 #: Multiply-adds per forward pass from which ``auto`` uses more than one thread. Measured on a
 #: 2-core Xeon (``quietsky bench eval``, both presets, 1-32 envs, README): a second thread
 #: gained at most 1.75x on an idle machine (the paper model at 8 envs, ~200 M multiply-adds a
@@ -40,9 +42,11 @@ def parse_threads(text: str | int) -> int | None:
         try:
             n = int(str(text).strip())
         except ValueError:
-            raise ValueError(f"--threads must be 'auto' or an integer >= 1, got {text!r}") from None
+            raise ConfigError(
+                f"--threads must be 'auto' or an integer >= 1, got {text!r}"
+            ) from None
     if n < 1 or n > 4096:
-        raise ValueError(f"--threads must be 'auto' or an integer in [1, 4096], got {text!r}")
+        raise ConfigError(f"--threads must be 'auto' or an integer in [1, 4096], got {text!r}")
     return n
 
 

@@ -22,10 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
+from quietsky.errors import QuietskyError
+
 _ERROR_WORDS = re.compile(r"(error|not found|unknown|invalid|usage|failed|syntax)", re.I)
 
 
-class BlueSkyError(RuntimeError):
+class BlueSkyError(QuietskyError, RuntimeError):
     """BlueSky is missing, rejected a command, or is already in use in this process."""
 
 

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quietsky.errors import ConfigError
 from quietsky.sim.separation import paper_link_filter, remaining_paths_intersect
 from quietsky.units import M_TO_FT
 
@@ -65,16 +66,16 @@ class ObservationConfig:
 
     def __post_init__(self) -> None:
         if isinstance(self.num_intruders, bool) or not isinstance(self.num_intruders, int):
-            raise ValueError(f"num_intruders must be an integer >= 1, got {self.num_intruders!r}")
+            raise ConfigError(f"num_intruders must be an integer >= 1, got {self.num_intruders!r}")
         if self.num_intruders < 1:
-            raise ValueError(f"num_intruders must be >= 1, got {self.num_intruders}")
+            raise ConfigError(f"num_intruders must be >= 1, got {self.num_intruders}")
         if self.intruder_mode not in INTRUDER_MODES:
-            raise ValueError(
+            raise ConfigError(
                 f"intruder_mode must be one of {', '.join(INTRUDER_MODES)}, "
                 f"got {self.intruder_mode!r}"
             )
         if self.previous_action not in PREVIOUS_ACTION_MODES:
-            raise ValueError(
+            raise ConfigError(
                 f"previous_action must be one of {', '.join(PREVIOUS_ACTION_MODES)}, "
                 f"got {self.previous_action!r}"
             )

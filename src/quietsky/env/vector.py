@@ -70,6 +70,7 @@ from quietsky.env.observation import (
     pair_table,
 )
 from quietsky.env.reward import REWARD_VARIANTS, Reward, RewardTerms
+from quietsky.errors import ConfigError, UnknownArgumentError
 from quietsky.network import build_network
 from quietsky.noise import npd_curve
 from quietsky.scenario import load_scenario
@@ -98,7 +99,7 @@ class EnvConfig:
     def __post_init__(self) -> None:
         rho = self.rho
         if isinstance(rho, bool) or not isinstance(rho, (int, float)) or not 0.0 <= rho <= 1.0:
-            raise ValueError(f"rho must be a number in [0, 1], got {rho!r}")
+            raise ConfigError(f"rho must be a number in [0, 1], got {rho!r}")
         choices = {
             "reward": REWARD_VARIANTS,
             "masked_actions": MASKED_ACTION_MODES,
@@ -109,14 +110,16 @@ class EnvConfig:
         }
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
-                raise ValueError(
+                raise ConfigError(
                     f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
                 )
         self.observation  # validates num_intruders  # noqa: B018
         if not self.vertical_threshold_m > 0:
-            raise ValueError(f"vertical_threshold_m must be > 0, got {self.vertical_threshold_m!r}")
+            raise ConfigError(
+                f"vertical_threshold_m must be > 0, got {self.vertical_threshold_m!r}"
+            )
         if not self.lambda_sep >= 0:
-            raise ValueError(f"lambda_sep must be >= 0, got {self.lambda_sep!r}")
+            raise ConfigError(f"lambda_sep must be >= 0, got {self.lambda_sep!r}")
 
     @property
     def observation(self) -> ObservationConfig:
@@ -129,7 +132,7 @@ class EnvConfig:
     def with_(self, **changes) -> EnvConfig:
         unknown = set(changes) - {f.name for f in fields(self)}
         if unknown:
-            raise TypeError(f"unknown env argument(s): {', '.join(sorted(unknown))}")
+            raise UnknownArgumentError(f"unknown env argument(s): {', '.join(sorted(unknown))}")
         return replace(self, **changes)
 
 
@@ -160,6 +163,15 @@ class VectorEnv:
         self.net = (
             network if network is not None else build_network(load_scenario(self.config.scenario))
         )
+        deps = self.net.ac_dep_time_s
+        if deps.size == 0:
+            raise ConfigError(f"scenario {self.net.scenario.name!r}: the schedule has no flights")
+        if deps.min() >= self.config.max_episode_s:
+            raise ConfigError(
+                f"scenario {self.net.scenario.name!r}: no flight departs within the episode "
+                f"limit of {self.config.max_episode_s:g} s (the first departs at "
+                f"{deps.min():g} s); an episode would hold no flights"
+            )
         sep = self.net.scenario.separation
         sim_cls = Simulator
         if self.config.backend == "bluesky":
@@ -302,9 +314,9 @@ class VectorEnv:
 def make(env_id: str = ENV_ID, num_envs: int = 1, preset: str = "default", **kwargs) -> VectorEnv:
     """Create a registered env: ``make("quietsky/SouthAustin-v0", num_envs=8, rho=0.3)``."""
     if env_id not in REGISTRY:
-        raise ValueError(f"unknown env id {env_id!r}; registered: {', '.join(REGISTRY)}")
+        raise ConfigError(f"unknown env id {env_id!r}; registered: {', '.join(REGISTRY)}")
     if preset not in ENV_PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; expected one of {', '.join(ENV_PRESETS)}")
+        raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(ENV_PRESETS)}")
     config = ENV_PRESETS[preset].with_(**{**REGISTRY[env_id], **kwargs})
     return VectorEnv(config, num_envs)
 

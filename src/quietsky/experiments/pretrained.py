@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
-import shutil
 from pathlib import Path
 
+from quietsky.errors import ConfigError
 from quietsky.experiments.stats import summarize
-from quietsky.experiments.sweep import Cell, SweepConfig
+from quietsky.experiments.sweep import Cell, SweepConfig, rho_text
 from quietsky.experiments.train import EVAL_KEYS
-from quietsky.io import atomic_write_json
+from quietsky.io import atomic_write_bytes, atomic_write_json, read_number
 
 PRETRAINED_DIR = Path(__file__).resolve().parents[1] / "pretrained"
 RECORDED = EVAL_KEYS  # the headline metrics of a training run's evaluations
@@ -22,25 +23,39 @@ def export_pretrained(
     src = Path(sweep_dir)
     cfg = SweepConfig.from_dict(json.loads((src / "sweep.json").read_text()))
     if not 0 <= seed < cfg.seeds:
-        raise ValueError(f"seed {seed} is not in the sweep (seeds 0..{cfg.seeds - 1})")
+        raise ConfigError(f"seed {seed} is not in the sweep (seeds 0..{cfg.seeds - 1})")
     out = Path(dest)
     out.mkdir(parents=True, exist_ok=True)
     policies = {}
     for rho in cfg.rhos:
         cell = Cell("train", rho, seed)
         run = cell.path(src)
-        if not (run / "done.json").exists():
-            raise ValueError(f"{run}: cell not finished")
-        name = f"rho{rho:g}.pt"
-        shutil.copyfile(run / "best.pt", out / name)
+        if not cell.done(src):
+            raise ConfigError(f"{run}: cell not finished (or its evaluation is stale)")
+        name = f"rho{rho_text(rho)}.pt"
+        data = (run / "best.pt").read_bytes()
+        atomic_write_bytes(out / name, data)
+        sha = hashlib.sha256(data).hexdigest()
         evals = {}
         for mode in cfg.eval_modes:
-            eps = json.loads((run / f"eval-{mode}.json").read_text())["episodes"]
+            blob = json.loads((run / f"eval-{mode}.json").read_text())
+            if blob.get("checkpoint_sha256") != sha:
+                raise ConfigError(f"{run}: eval-{mode}.json is not the evaluation of best.pt")
+            eps = blob["episodes"]
             evals[mode] = {
-                "summary": {k: summarize(e["scalars"][k] for e in eps) for k in RECORDED},
-                "first_episodes": [{k: e["scalars"][k] for k in RECORDED} for e in eps[:5]],
+                "summary": {
+                    k: summarize(read_number(e["scalars"][k]) for e in eps) for k in RECORDED
+                },
+                "first_episodes": [
+                    {k: read_number(e["scalars"][k]) for k in RECORDED} for e in eps[:5]
+                ],
             }
-        policies[f"{rho:g}"] = {"file": name, "cell": cell.name, "evaluation": evals}
+        policies[f"{rho:g}"] = {
+            "file": name,
+            "sha256": sha,
+            "cell": cell.name,
+            "evaluation": evals,
+        }
     index = {
         "recipe": {
             "command": command,

@@ -20,6 +20,7 @@ from quietsky.experiments.figures import plot_all
 from quietsky.experiments.stats import summarize
 from quietsky.experiments.sweep import SweepConfig, SweepError, SweepResults, run_sweep
 from quietsky.io import atomic_write_text
+from quietsky.lock import DirLock
 
 QUICK = SweepConfig(rhos=(0.0, 0.5, 1.0), seeds=1, train_updates=60, eval_episodes=20)
 FULL = SweepConfig(
@@ -219,15 +220,26 @@ def reproduce(
     on_done=None,
     config: SweepConfig | None = None,
     command: str = "quietsky reproduce",
+    allow_scenario_change: bool = False,
 ) -> dict:
-    """Sweep, figures and report; returns paths and the checks."""
+    """Sweep, figures and report (the directory locked throughout); returns paths and the
+    checks."""
     cfg = config or (QUICK if quick else FULL)
     out = Path(out_dir)
     t0 = time.perf_counter()
-    run_sweep(cfg, out, backend=backend, workers=workers, address=address, on_done=on_done)
-    res = SweepResults.load(out)
-    figures = plot_all(res, out / "figures")
-    wall = time.perf_counter() - t0
-    checks = trend_checks(res)
-    report = write_report(res, out, figures, wall, command, checks)
+    with DirLock(out, "study"):
+        run_sweep(
+            cfg,
+            out,
+            backend=backend,
+            workers=workers,
+            address=address,
+            on_done=on_done,
+            allow_scenario_change=allow_scenario_change,
+        )
+        res = SweepResults.load(out)
+        figures = plot_all(res, out / "figures")
+        wall = time.perf_counter() - t0
+        checks = trend_checks(res)
+        report = write_report(res, out, figures, wall, command, checks)
     return {"report": report, "figures": figures, "checks": checks, "wall_s": wall}

@@ -65,12 +65,11 @@ def run_episodes(
 
 def _run_processes(net, policy, episodes, seed, num_envs, env_config, on_episode, todo):
     """One process per env (BlueSky is one simulation per process), episodes dealt round-robin."""
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_context
+    from quietsky.procs import process_pool
 
     n = min(num_envs, len(todo))
     parts = [todo[k::n] for k in range(n)]
-    with ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as pool:
+    with process_pool(n) as pool:  # the processes die with this one, however it ends
         futures = [
             pool.submit(run_episodes, net, policy, episodes, seed, 1, env_config, None, p)
             for p in parts

@@ -19,12 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from quietsky.agent.checkpoint import CheckpointError
 from quietsky.agent.policy import LearnedPolicy
 from quietsky.agent.ppo import Budget, TrainConfig, TrainResult, train
 from quietsky.agent.threads import torch_threads
 from quietsky.experiments.results import manifest
 from quietsky.experiments.simulate import run_episodes
 from quietsky.io import atomic_write_csv, atomic_write_json
+from quietsky.lock import DirLock
 from quietsky.network import build_network
 from quietsky.scenario import load_scenario
 
@@ -201,16 +203,33 @@ def run_training(
     resume: bool = False,
     device: str = "cpu",
     on_update=None,
+    allow_scenario_change: bool = False,
 ) -> TrainResult:
+    """Train into ``out_dir`` (locked for the run's lifetime: a second run there fails at
+    once, naming this one). A fresh run refuses a directory that already holds one; a resume
+    checks configuration and scenario against ``last.pt`` before anything is written."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with DirLock(out, "training run"):
+        return _run_training(cfg, out, budget, resume, device, on_update, allow_scenario_change)
+
+
+def _run_training(cfg, out, budget, resume, device, on_update, allow_scenario_change):
     net = build_network(load_scenario(cfg.env.scenario))
     start_update = start_step = 0
-    if resume and (out / "last.pt").exists():
+    last = out / "last.pt"
+    if resume and last.exists():
         from quietsky.agent.checkpoint import load_checkpoint
+        from quietsky.agent.ppo import _check_resume
 
-        progress = load_checkpoint(out / "last.pt")["progress"]
+        ck = load_checkpoint(last)
+        _check_resume(ck, cfg, last, net.scenario.content_hash(), allow_scenario_change)
+        progress = ck["progress"]
         start_update, start_step = int(progress["update"]), int(progress["env_steps"])
+    elif any((out / name).exists() for name in ("last.pt", "best.pt")):
+        raise CheckpointError(
+            f"{out} already holds a run (last.pt or best.pt); pass --resume to continue it or "
+            "choose another --out"
+        )
     atomic_write_json(out / "config.json", cfg.to_dict())
     atomic_write_json(
         out / "manifest.json",
@@ -244,6 +263,7 @@ def run_training(
             on_update=on_update,
             evaluate=evaluate,
             logger=logger,
+            allow_scenario_change=allow_scenario_change,
         )
     finally:
         logger.close()

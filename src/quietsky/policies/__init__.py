@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from quietsky.errors import ConfigError
 from quietsky.policies.base import CLIMB, DESCEND, HOLD, Policy
 from quietsky.policies.baselines import (
     ClimbAvoid,
@@ -39,4 +40,4 @@ def make_policy(
         return LayerByRoute(net)
     if name == "climb-avoid":
         return ClimbAvoid(comm_distance_m=net.scenario.separation.communication_distance_m)
-    raise ValueError(f"unknown policy {name!r}; expected one of {', '.join(BASELINES)}")
+    raise ConfigError(f"unknown policy {name!r}; expected one of {', '.join(BASELINES)}")

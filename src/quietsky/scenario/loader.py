@@ -38,6 +38,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from quietsky.errors import QuietskyError
+from quietsky.limits import MAX_AIRCRAFT, MAX_ALTITUDE_FT, MAX_ROWS, MAX_TIME_S
 from quietsky.scenario.model import (
     Departure,
     Link,
@@ -55,7 +57,7 @@ FORMAT_ID = "quietsky-scenario/1"
 SCHEDULE_RULES = ("round-robin-by-first-link", "explicit")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(QuietskyError, ValueError):
     """A scenario file failed to parse or validate."""
 
     def __init__(self, file: str, where: str, message: str) -> None:
@@ -63,6 +65,9 @@ class ScenarioError(ValueError):
         self.where = where
         self.message = message
         super().__init__(f"{file}: {where}: {message}" if where else f"{file}: {message}")
+
+    def __reduce__(self):  # picklable: a worker's error reaches the sweep driver intact
+        return (type(self), (self.file, self.where, self.message))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -113,27 +118,42 @@ _TOP = {
     "schedule": _Field("table"),
     "noise": _Field("table", required=False, default={}),
 }
+
+
+def _within(lo: float, hi: float, unit: str) -> Callable[[Any], str | None]:
+    """lo < v <= hi: physical bounds (lo excluded)."""
+
+    def check(v: Any) -> str | None:
+        return None if lo < v <= hi else f"expected a value in ({lo:g}, {hi:g}] {unit}, got {v!r}"
+
+    return check
+
+
 _AIRCRAFT = {
     "type": _Field("str"),
-    "cruise_cas_kt": _Field("num", check=_positive),
-    "max_vertical_speed_mps": _Field("num", check=_positive),
-    "vertical_accel_mps2": _Field("num", check=_positive),
+    "cruise_cas_kt": _Field("num", check=_within(0, 300, "kt")),
+    "max_vertical_speed_mps": _Field("num", check=_within(0, 50, "m/s")),
+    "vertical_accel_mps2": _Field("num", check=_within(0, 50, "m/s^2")),
     "level_capture_factor": _Field("num", required=False, default=1.05, check=_in_range(0, 10)),
-    "horizontal_accel_mps2": _Field("num", required=False, check=_positive),
+    "horizontal_accel_mps2": _Field("num", required=False, check=_within(0, 50, "m/s^2")),
 }
+_DIST = _in_range(0.0, 100_000.0, "a distance in metres")
 _SEPARATION = {
-    "los_distance_m": _Field("num", required=False, default=150.0, check=_positive),
-    "communication_distance_m": _Field("num", required=False, default=2500.0, check=_positive),
-    "ground_hold_distance_m": _Field("num", required=False, default=225.0, check=_non_negative),
-    "goal_distance_m": _Field("num", required=False, default=500.0, check=_non_negative),
+    "los_distance_m": _Field("num", required=False, default=150.0, check=_within(0, 10_000, "m")),
+    "communication_distance_m": _Field(
+        "num", required=False, default=2500.0, check=_within(0, 100_000, "m")
+    ),
+    "ground_hold_distance_m": _Field("num", required=False, default=225.0, check=_DIST),
+    "goal_distance_m": _Field("num", required=False, default=500.0, check=_DIST),
 }
 _LAYERS = {"altitudes_ft": _Field("num_list")}
 _NETWORK = {"vertiports": _Field("table_list"), "links": _Field("table_list")}
 _DEMAND = {"routes": _Field("table_list")}
+_TIME = _in_range(0.0, MAX_TIME_S, "a time in seconds")
 _SCHEDULE = {
     "rule": _Field("str"),
-    "spacing_s": _Field("num", required=False, check=_positive),
-    "start_s": _Field("num", required=False, default=0.0, check=_non_negative),
+    "spacing_s": _Field("num", required=False, check=_within(0, MAX_TIME_S, "s")),
+    "start_s": _Field("num", required=False, default=0.0, check=_TIME),
     "id_prefix": _Field("str", required=False, default="P"),
     "departures": _Field("table_list", required=False),
 }
@@ -146,7 +166,7 @@ _VERTIPORT = {
     "lat_deg": _Field("num", check=_LAT),
     "lon_deg": _Field("num", check=_LON),
     "ambient_db": _Field("num", check=_DB),
-    "zone_radius_m": _Field("num", check=_positive),
+    "zone_radius_m": _Field("num", check=_within(0, 50_000, "m")),
 }
 _LINK = {
     "id": _Field("str", check=_id_text),
@@ -161,11 +181,11 @@ _LINK = {
 _ROUTE = {
     "od": _Field("str", check=_id_text),
     "links": _Field("str_list"),
-    "demand": _Field("int", required=False),
+    "demand": _Field("int", required=False, check=_in_range(1, MAX_AIRCRAFT, "a demand")),
 }
 _DEPARTURE = {
     "route": _Field("str"),
-    "time_s": _Field("num", check=_non_negative),
+    "time_s": _Field("num", check=_TIME),
     "id": _Field("str", required=False, check=_id_text),
 }
 _NPD = {
@@ -185,6 +205,7 @@ class _Reader:
     def __init__(self, file: str, text: str) -> None:
         self.file = file
         self.lines = text.splitlines()
+        self._row_lines: dict[tuple[str, str], list[int]] = {}
 
     def fail(self, where: str, message: str) -> ScenarioError:
         return ScenarioError(self.file, where, message)
@@ -196,11 +217,18 @@ class _Reader:
         return f"{label}, line {line}" if line else label
 
     def _row_line(self, table: str, key: str, k: int) -> int | None:
-        """Best-effort line number of row ``k`` of ``table.key`` (inline or [[...]] style)."""
+        """Line number of row ``k`` of ``table.key`` (inline or [[...]] style), from an index
+        built once per (table, key): validation stays linear in the file's size."""
+        if (table, key) not in self._row_lines:
+            self._row_lines[(table, key)] = self._index_rows(table, key)
+        rows = self._row_lines[(table, key)]
+        return rows[k] if k < len(rows) else None
+
+    def _index_rows(self, table: str, key: str) -> list[int]:
         header = re.compile(rf"^\s*\[\[\s*{re.escape(table)}\.{re.escape(key)}\s*\]\]")
-        hits = [i for i, ln in enumerate(self.lines) if header.match(ln)]
-        if len(hits) > k:
-            return hits[k] + 1
+        hits = [i + 1 for i, ln in enumerate(self.lines) if header.match(ln)]
+        if hits:
+            return hits
         start = re.compile(rf"^\s*{re.escape(key)}\s*=\s*\[")
         in_table = False
         for i, ln in enumerate(self.lines):
@@ -209,17 +237,15 @@ class _Reader:
                 in_table = s.strip("[] ") == table
                 continue
             if in_table and start.match(ln):
-                n = -1
+                rows = []
                 for j in range(i + 1, len(self.lines)):
                     t = self.lines[j].strip()
                     if t.startswith("]"):
-                        return None
+                        break
                     if t.startswith("{"):
-                        n += 1
-                        if n == k:
-                            return j + 1
-                return None
-        return None
+                        rows.append(j + 1)
+                return rows
+        return []
 
     def table(self, data: Mapping[str, Any], schema: Mapping[str, _Field], where: str) -> dict:
         """Check keys and types of one table; return a dict with defaults filled in."""
@@ -269,12 +295,17 @@ class _Reader:
                 not isinstance(v, list)
                 or not v
                 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+                or not all(math.isfinite(x) for x in v)
             ):
-                raise bad("a non-empty list of numbers")
+                raise bad("a non-empty list of finite numbers")
             v = tuple(float(x) for x in v)
         elif f.kind == "table_list":
             if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
                 raise bad("a list of tables ({ key = value, ... })")
+            if len(v) > MAX_ROWS:
+                raise self.fail(
+                    where, f"{loc}: {len(v):,} rows, more than the limit of {MAX_ROWS:,}"
+                )
         elif f.kind == "table":
             if not isinstance(v, dict):
                 raise bad("a table")
@@ -325,6 +356,10 @@ def parse_scenario(text: str, file: str = "<string>") -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(file, "", f"TOML syntax error: {e}") from None
+    except RecursionError:
+        raise ScenarioError(
+            file, "", "arrays or tables nested too deeply to be a scenario"
+        ) from None
     r = _Reader(file, text)
     top = r.table(data, _TOP, "top level")
     if top["format"] != FORMAT_ID:
@@ -422,11 +457,18 @@ def parse_scenario(text: str, file: str = "<string>") -> Scenario:
 
 
 def _check_layers(r: _Reader, layers: tuple[float, ...]) -> None:
+    if len(layers) < 2:
+        raise r.fail(
+            "[layers]",
+            f"key 'altitudes_ft': expected at least 2 layers (the policy chooses between them), "
+            f"got {len(layers)}",
+        )
     for i, z in enumerate(layers):
-        if z <= 0:
+        if not 0 < z <= MAX_ALTITUDE_FT:
             raise r.fail(
                 "[layers]",
-                f"key 'altitudes_ft': expected altitudes > 0 ft, got {z:g} at position {i}",
+                f"key 'altitudes_ft': expected altitudes in (0, {MAX_ALTITUDE_FT:,.0f}] ft, got "
+                f"{z:g} at position {i}",
             )
         if i and z <= layers[i - 1]:
             raise r.fail(
@@ -476,6 +518,13 @@ def _schedule(
                     "missing required key 'demand' (the round-robin rule "
                     "schedules each route's demand)",
                 )
+        total = sum(d["demand"] for _, d in rrows)
+        if total > MAX_AIRCRAFT:
+            raise r.fail(
+                "[demand]",
+                f"the routes' demand adds up to {total:,} aircraft, more than the limit of "
+                f"{MAX_AIRCRAFT:,} per scenario",
+            )
         routes = tuple(Route(d["od"], d["links"], d["demand"]) for _, d in rrows)
         rule = ScheduleRule(rule_kind, sched["spacing_s"], sched["start_s"], sched["id_prefix"])
         departures = round_robin_by_first_link(
@@ -487,6 +536,14 @@ def _schedule(
         raise r.fail("[schedule]", "missing required key 'departures' for rule = 'explicit'")
     if sched["spacing_s"] is not None:
         raise r.fail("[schedule]", "key 'spacing_s': only used by the round-robin rule")
+    if not sched["departures"]:
+        raise r.fail("[schedule]", "key 'departures': expected at least one departure")
+    if len(sched["departures"]) > MAX_AIRCRAFT:
+        raise r.fail(
+            "[schedule]",
+            f"key 'departures': {len(sched['departures']):,} aircraft, more than the limit of "
+            f"{MAX_AIRCRAFT:,} per scenario",
+        )
     drows = r.rows(sched["departures"], _DEPARTURE, "schedule", "departures")
     known = set(ods)
     counts: Counter[str] = Counter()

@@ -22,7 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from quietsky import noise
+from quietsky.errors import ConfigError, LimitError
 from quietsky.io import atomic_write_csv, atomic_write_json, atomic_write_text
+from quietsky.limits import MAX_NOISE_PAIRS
 from quietsky.viz.trajectory import Trajectory
 
 THRESHOLDS_DB = (45.0, 50.0, 55.0)
@@ -45,23 +47,50 @@ class NoiseGrid:
         return float((self.leq_db > threshold_db).sum() * self.cell_km2)
 
 
-def receiver_grid(net, grid_m: float, margin_m: float = 2000.0) -> tuple[np.ndarray, np.ndarray]:
+def _bounds(net, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
     pts = np.concatenate([net.vport_xy_m, net.link_start_xy_m, net.link_end_xy_m])
-    lo = pts.min(axis=0) - margin_m
-    hi = pts.max(axis=0) + margin_m
+    return pts.min(axis=0) - margin_m, pts.max(axis=0) + margin_m
+
+
+def grid_receivers(net, grid_m: float, margin_m: float = 2000.0) -> int:
+    """Receivers of the grid at ``grid_m`` spacing (computed without building it)."""
+    if not (np.isfinite(grid_m) and grid_m > 0):
+        raise ConfigError(f"grid_m must be a finite number > 0, got {grid_m!r}")
+    lo, hi = _bounds(net, margin_m)
+    n = np.floor((hi - lo) / grid_m + 0.5) + 1
+    return int(n[0] * n[1]) if np.all(n < 2**31) else 2**62
+
+
+def check_grid_budget(net, grid_m: float, flights: int) -> int:
+    """The receiver count, or a :class:`LimitError` when receivers x flights exceed
+    :data:`quietsky.limits.MAX_NOISE_PAIRS` (each pair costs 16 bytes of results)."""
+    n = grid_receivers(net, grid_m)
+    if n * flights > MAX_NOISE_PAIRS:
+        size = _bounds(net, 2000.0)
+        area_m2 = float(np.prod(size[1] - size[0]))
+        finest = float(np.sqrt(area_m2 * flights / MAX_NOISE_PAIRS))
+        raise LimitError(
+            f"--grid-m {grid_m:g}: {n:,} receivers x {flights} flights is more than the budget "
+            f"of {MAX_NOISE_PAIRS:,} receiver-flight pairs; use --grid-m {np.ceil(finest):g} "
+            "or coarser"
+        )
+    return n
+
+
+def receiver_grid(net, grid_m: float, margin_m: float = 2000.0) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = _bounds(net, margin_m)
     return np.arange(lo[0], hi[0] + grid_m / 2, grid_m), np.arange(
         lo[1], hi[1] + grid_m / 2, grid_m
     )
 
 
 def compute_grid(traj: Trajectory, net, grid_m: float = 100.0) -> NoiseGrid:
-    if not grid_m > 0:
-        raise ValueError(f"grid_m must be > 0, got {grid_m!r}")
+    tracks = [traj.aircraft_track(k)[1] for k in np.unique(traj.ac[traj.airborne])]
+    check_grid_budget(net, grid_m, max(1, len(tracks)))
     t0 = time.perf_counter()
     xs, ys = receiver_grid(net, grid_m)
     gx, gy = np.meshgrid(xs, ys)
     rec = np.stack([gx.ravel(), gy.ravel()], axis=1)
-    tracks = [traj.aircraft_track(k)[1] for k in np.unique(traj.ac[traj.airborne])]
     tracks = [t for t in tracks if len(t)]
     a, b = noise.flight_segments(tracks)
     slant, elev = noise.closest_approach(rec, a, b)

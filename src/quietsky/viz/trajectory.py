@@ -23,9 +23,15 @@ from pathlib import Path
 import numpy as np
 
 from quietsky.env.vector import EnvConfig, VectorEnv
+from quietsky.errors import QuietskyError
 from quietsky.io import atomic_write_bytes
 
 FORMAT = "quietsky-trajectory/1"
+ARRAYS = ("step", "ac", "x_m", "y_m", "alt_m", "layer", "airborne", "los_step", "los_i", "los_j")
+
+
+class TrajectoryError(QuietskyError, ValueError):
+    """A file is not a readable quietsky trajectory."""
 
 
 @dataclass
@@ -80,15 +86,37 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
+        """Read a ``.traj.npz``; any unreadable, truncated or foreign file is a
+        :class:`TrajectoryError` naming it."""
         p = Path(path)
+        if not p.is_file():
+            raise TrajectoryError(f"{p}: no such trajectory file")
         try:
             with np.load(p, allow_pickle=False) as z:
                 meta = json.loads(bytes(z["meta"]).decode())
-                arrays = {k: z[k] for k in z.files if k != "meta"}
-        except (OSError, ValueError, KeyError, json.JSONDecodeError) as e:
-            raise ValueError(f"{p}: not a quietsky trajectory file: {e}") from None
-        if meta.pop("format", None) != FORMAT:
-            raise ValueError(f"{p}: not a {FORMAT} file")
+                arrays = {k: np.asarray(z[k]) for k in ARRAYS}
+        except Exception as e:  # zip, zlib, numpy, JSON and decoding errors alike
+            msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+            raise TrajectoryError(f"{p}: not a readable quietsky trajectory file: {msg}") from None
+        if not isinstance(meta, dict) or meta.pop("format", None) != FORMAT:
+            raise TrajectoryError(f"{p}: not a {FORMAT} file")
+        rows = {arrays[k].shape for k in ARRAYS[:7]}
+        links = {arrays[k].shape for k in ARRAYS[7:]}
+        if len(rows) != 1 or len(links) != 1 or any(len(r) != 1 for r in rows | links):
+            raise TrajectoryError(f"{p}: inconsistent array lengths; the file is damaged")
+        need = (
+            "scenario",
+            "scenario_source",
+            "scenario_sha256",
+            "decision_interval_s",
+            "policy",
+            "seed",
+            "aircraft",
+            "layers_ft",
+        )
+        missing = [k for k in need if k not in meta]
+        if missing:
+            raise TrajectoryError(f"{p}: metadata lacks {', '.join(missing)}")
         return cls(meta=meta, **arrays)
 
 

@@ -1,0 +1,52 @@
+"""``quietsky`` command line: thin shells over the library.
+
+One error path (:func:`main`): every user error (a :class:`~quietsky.errors.QuietskyError`,
+which every error a user can cause derives from, or an argparse error) is one line ``error:
+...`` on stderr and exit status 2; Ctrl-C is exit 130 and SIGTERM exit 143, both after the
+same clean-up (worker processes stopped, locks released); only bugs show a traceback.
+
+Modules: ``parser`` (every subcommand's options and types), ``args`` (bounded types, output
+path checks), ``tables`` (printed tables), and one module per group of commands: ``run``
+(simulate, evaluate, train), ``study`` (sweep, plot, reproduce, pretrained), ``viz`` (replay,
+noise-map, export, validate-sim), ``bench``, ``scenario``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+
+from quietsky.cli.args import CliError
+from quietsky.errors import QuietskyError
+
+__all__ = ["CliError", "main"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from quietsky.cli.parser import build_parser
+    from quietsky.procs import Terminated, terminate_on_sigterm
+
+    args = build_parser().parse_args(argv)
+    terminate_on_sigterm()
+    try:
+        return args.func(args)
+    except QuietskyError as e:
+        print(f"error: {_one_line(e)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Terminated:
+        print("terminated", file=sys.stderr)
+        return 143
+    except BrokenPipeError:  # e.g. piped into head: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+
+
+def _one_line(e: BaseException) -> str:
+    text = str(e)
+    if isinstance(e, KeyError) and len(e.args) == 1 and isinstance(e.args[0], str):
+        text = e.args[0]  # KeyError's str() quotes its message
+    return " ".join(text.split())

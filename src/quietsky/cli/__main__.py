@@ -1,0 +1,5 @@
+import sys
+
+from quietsky.cli import main
+
+sys.exit(main())

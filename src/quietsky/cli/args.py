@@ -1,0 +1,126 @@
+"""Argument types and checks shared by the subcommands.
+
+Every numeric option is parsed by a bounded type, so a negative, astronomically large or
+non-finite value is an argparse error naming the option (exit 2) before anything runs, and
+every output path is checked (creatable, writable, not a file where a directory is meant)
+before any work starts, so no run finishes its episodes only to fail on writing them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+
+from quietsky.errors import QuietskyError
+from quietsky.limits import MAX_EPISODES, MAX_NUM_ENVS, MAX_SEED
+
+
+class CliError(QuietskyError):
+    """A user-facing error of the command line: printed as ``error: ...`` with exit status 2."""
+
+
+def int_in(lo: int, hi: int):
+    """An argparse type: an integer in [lo, hi]."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo:,}, {hi:,}], got {v:,}")
+        return v
+
+    return parse
+
+
+def float_in(lo: float, hi: float, lo_open: bool = True):
+    """An argparse type: a finite number in (lo, hi] (or [lo, hi] with ``lo_open=False``)."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        ok = math.isfinite(v) and (lo < v if lo_open else lo <= v) and v <= hi
+        if not ok:
+            left = "(" if lo_open else "["
+            raise argparse.ArgumentTypeError(
+                f"expected a finite number in {left}{lo:g}, {hi:g}], got {text!r}"
+            )
+        return v
+
+    return parse
+
+
+seed = int_in(0, MAX_SEED)
+episodes = int_in(1, MAX_EPISODES)
+num_envs = int_in(1, MAX_NUM_ENVS)
+rho = float_in(0.0, 1.0, lo_open=False)
+
+
+def threads(text: str):
+    from quietsky.agent.threads import parse_threads
+
+    try:
+        return parse_threads(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e).removeprefix("--threads must be ")) from None
+
+
+def add_threads(p) -> None:
+    p.add_argument(
+        "--threads",
+        type=threads,
+        default=None,
+        metavar="N|auto",
+        help="learned policies: torch threads for inference (default auto: one thread unless a "
+        "forward pass is large; see quietsky bench eval)",
+    )
+
+
+# -- output paths ---------------------------------------------------------------------------------
+
+
+def out_dir(path: str | os.PathLike, option: str = "--out") -> Path:
+    """A directory results will be written to: created now (with its parents) and checked
+    writable, so a bad ``--out`` fails before the work, not after it."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise CliError(f"{option} {p}: exists and is not a directory")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise CliError(f"{option} {p}: cannot create the directory ({e.strerror})") from None
+    _writable(p, option)
+    return p
+
+
+def out_file(path: str | os.PathLike, option: str = "--out") -> Path:
+    """A file to be written: its directory is created and checked writable, and the path is
+    not a directory."""
+    p = Path(path)
+    if p.is_dir():
+        raise CliError(f"{option} {p}: is a directory; give a file name")
+    out_dir(p.parent if str(p.parent) else ".", option)
+    if p.exists() and not os.access(p, os.W_OK):
+        raise CliError(f"{option} {p}: the file exists and is not writable")
+    return p
+
+
+def _writable(p: Path, option: str) -> None:
+    probe = p / f".quietsky-write-test-{os.getpid()}"
+    try:
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise CliError(f"{option} {p}: the directory is not writable ({e.strerror})") from None
+
+
+def existing_file(path: str | os.PathLike, option: str) -> Path:
+    p = Path(path)
+    if not p.is_file():
+        raise CliError(f"{option} {p}: no such file")
+    return p

@@ -1,0 +1,144 @@
+"""``bench``: throughput benchmarks (the numbers the README quotes)."""
+
+from __future__ import annotations
+
+from quietsky import __version__
+
+
+def cmd_bench(args) -> int:
+    from quietsky.bench import bench, machine
+
+    envs = args.envs
+    kinds = ("sim", "env") if args.bench_command == "env" else ("sim",)
+    substeps = getattr(args, "substeps", 4)
+    if getattr(args, "vs_bluesky", False):
+        return _bench_vs_bluesky(args, envs, substeps)
+    what = "simulator and full env step" if len(kinds) == 2 else "simulator"
+    print(
+        f"quietsky {__version__} · {what} throughput · {args.scenario} · always-climb · "
+        f"{substeps} substeps"
+    )
+    print(f"machine: {machine()}")
+    print(
+        f"{'what':>4}  {'num_envs':>8}  {'aircraft-steps/s':>16}  {'episodes':>8}  "
+        f"{'seconds':>7}  {'peak RSS MB':>11}"
+    )
+    for kind in kinds:
+        for r in bench(kind, args.scenario, envs, args.min_seconds, substeps):
+            print(
+                f"{kind:>4}  {r['num_envs']:>8}  {r['rate']:>16,.0f}  {r['episodes']:>8}  "
+                f"{r['seconds']:>7.1f}  {r['peak_rss_mb']:>11.0f}"
+            )
+    return 0
+
+
+def _bench_vs_bluesky(args, envs, substeps) -> int:
+    from quietsky.bench import bench, machine
+    from quietsky.bluesky.session import require_bluesky
+
+    require_bluesky()
+    print(
+        f"quietsky {__version__} · built-in vs BlueSky · {args.scenario} · always-climb · "
+        f"{substeps} substeps · BlueSky one env (one simulation per process)"
+    )
+    print(f"machine: {machine()}")
+    res = {}
+    for kind, n in (("sim", 1), ("bluesky-sim", 1), ("env", max(envs)), ("bluesky-env", 1)):
+        (r,) = bench(kind, args.scenario, (n,), args.min_seconds, substeps)
+        res[kind] = r
+        print(
+            f"{kind:>12}  num_envs {n:>3}  {r['rate']:>12,.0f} aircraft-steps/s  "
+            f"peak RSS {r['peak_rss_mb']:.0f} MB"
+        )
+    print(f"ratio, simulator at one env: {res['sim']['rate'] / res['bluesky-sim']['rate']:.1f}x")
+    print(
+        f"ratio, env step (built-in at {max(envs)} envs vs BlueSky): "
+        f"{res['env']['rate'] / res['bluesky-env']['rate']:.1f}x"
+    )
+    return 0
+
+
+def cmd_bench_eval(args) -> int:
+    from quietsky.bench import EVAL_PRESETS, bench_eval, machine
+    from quietsky.cli.args import CliError
+
+    presets = tuple(x.strip() for x in args.presets.split(",") if x.strip())
+    bad = [p for p in presets if p not in EVAL_PRESETS]
+    if bad or not presets:
+        raise CliError(f"--presets {args.presets!r}: expected names from {', '.join(EVAL_PRESETS)}")
+    rows = bench_eval(
+        presets, args.scenario, args.envs, min_seconds=args.min_seconds, load=args.load
+    )
+    print(
+        f"quietsky {__version__} · learned-policy evaluation (sampled, untrained model) · "
+        f"{args.scenario} · aircraft-steps/s"
+        + (f" · {args.load} busy process(es) running meanwhile" if args.load else "")
+    )
+    print(f"machine: {machine()}")
+    print(
+        f"{'preset':>6}  {'num_envs':>8}  {'1 thread':>9}  {'all cores':>9}  {'auto':>9}  "
+        f"{'auto threads':>12}  {'auto / all cores':>16}"
+    )
+    by = {(r["preset"], r["num_envs"], r["threads"]): r for r in rows}
+    for preset in presets:
+        for n in args.envs:
+            one, full, auto = (by[(preset, n, t)] for t in ("1", "default", "auto"))
+            used = "/".join(str(t) for t in auto["threads_used"])
+            print(
+                f"{preset:>6}  {n:>8}  {one['rate']:>9,.0f}  {full['rate']:>9,.0f}  "
+                f"{auto['rate']:>9,.0f}  {used:>12}  {auto['rate'] / full['rate']:>15.2f}x"
+            )
+    return 0
+
+
+def cmd_bench_noise(args) -> int:
+    from quietsky.bench import machine
+    from quietsky.network import build_network
+    from quietsky.policies import make_policy
+    from quietsky.scenario import load_scenario
+    from quietsky.viz.noise_map import compute_grid
+    from quietsky.viz.trajectory import record_episode
+
+    net = build_network(load_scenario(args.scenario))
+    traj, _ = record_episode(net, make_policy("always-climb", net), 0, None, "always-climb")
+    grid = compute_grid(traj, net, args.grid_m)
+    n = grid.leq_db.size * grid.flights
+    print(
+        f"quietsky {__version__} · noise map · {args.scenario} · always-climb · "
+        f"{args.grid_m:g} m grid"
+    )
+    print(f"machine: {machine()}")
+    print(
+        f"{grid.leq_db.size:,} receivers x {grid.flights} flights = {n:,} pairs in "
+        f"{grid.seconds:.2f} s: {n / grid.seconds:,.0f} receiver-passages/s"
+    )
+    return 0
+
+
+def cmd_bench_train(args) -> int:
+    import tempfile
+
+    from quietsky.agent.ppo import PPO_PRESETS, Budget, make_train_config, train
+    from quietsky.bench import machine
+
+    print(
+        f"quietsky {__version__} · training throughput · {args.scenario} · rho 0.5 · "
+        f"{args.updates} updates per preset (the first excluded from the means)"
+    )
+    print(f"machine: {machine()}")
+    print(
+        f"{'preset':>6}  {'transitions/s':>13}  {'rollout s':>9}  {'update s':>8}  "
+        f"{'samples/update':>14}"
+    )
+    for name in PPO_PRESETS:
+        cfg = make_train_config(0.5, name, 0, scenario=args.scenario)
+        with tempfile.TemporaryDirectory() as tmp:
+            res = train(cfg, tmp, Budget(updates=args.updates))
+        h = res.history
+        per_update = [b["transitions"] - a["transitions"] for a, b in zip(h, h[1:])]
+        rows = h[1:] or h
+        ro = sum(r["rollout_s"] for r in rows) / len(rows)
+        up = sum(r["update_s"] for r in rows) / len(rows)
+        n = sum(per_update) / len(per_update) if per_update else h[0]["transitions"]
+        print(f"{name:>6}  {n / (ro + up):>13,.0f}  {ro:>9.2f}  {up:>8.2f}  {n:>14,.0f}")
+    return 0

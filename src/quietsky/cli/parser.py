@@ -1,0 +1,379 @@
+"""The ``quietsky`` argument parser: every subcommand, its options and their types."""
+
+from __future__ import annotations
+
+import argparse
+
+from quietsky import __version__
+from quietsky.cli import args as A
+from quietsky.cli import bench, run, scenario, study, viz
+from quietsky.limits import MAX_EPISODES, MAX_SEEDS
+
+_UPDATES = A.int_in(1, 10**9)
+_WORKERS = A.int_in(1, 1024)
+_MIN_SECONDS = A.float_in(0.0, 3600.0)
+_GRID_M = A.float_in(0.0, 1e6)
+
+
+def _int_list(text: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers, got {text!r}"
+        ) from None
+    if not values or any(not 1 <= n <= 4096 for n in values):
+        raise argparse.ArgumentTypeError(f"expected values in [1, 4096], got {text!r}")
+    return values
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from quietsky.policies import BASELINES
+
+    p = argparse.ArgumentParser(
+        prog="quietsky",
+        description="Quiet and safe UAM traffic management: simulate, train and evaluate "
+        "altitude-control policies.",
+    )
+    p.add_argument("--version", action="version", version=f"quietsky {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+    _scenario(sub)
+    _runs(sub, BASELINES)
+    _train(sub)
+    _studies(sub)
+    _viz(sub)
+    _bench(sub)
+    return p
+
+
+def _scenario(sub) -> None:
+    sc = sub.add_parser("scenario", help="inspect or check scenario files")
+    scs = sc.add_subparsers(dest="scenario_command", required=True)
+    show = scs.add_parser("show", help="summarise a built-in scenario or a scenario file")
+    show.add_argument("scenario", help="built-in name (south-austin) or path to a .toml file")
+    show.set_defaults(func=scenario.cmd_scenario_show)
+    val = scs.add_parser("validate", help="check a scenario file and report the first problem")
+    val.add_argument("path", help="path to a .toml scenario file")
+    val.set_defaults(func=scenario.cmd_scenario_validate)
+
+
+def _policy_run_args(p, episodes: int, num_envs: int) -> None:
+    """Shared by simulate and evaluate (the same run, different defaults)."""
+    p.add_argument(
+        "--episodes",
+        type=A.episodes,
+        default=episodes,
+        help=f"number of episodes (default: {episodes})",
+    )
+    p.add_argument("--seed", type=A.seed, default=0, help="run seed (default: 0)")
+    p.add_argument(
+        "--num-envs",
+        type=A.num_envs,
+        default=num_envs,
+        help=f"episodes simulated side by side (default: {num_envs})",
+    )
+    p.add_argument(
+        "--scenario",
+        help="built-in name or path (default: the checkpoint's; south-austin for baselines)",
+    )
+    p.add_argument(
+        "--rho",
+        type=A.rho,
+        help="rho of the reported return per aircraft (default: the checkpoint's, "
+        "0.5 for baselines)",
+    )
+    p.add_argument(
+        "--timing",
+        choices=["default", "paper"],
+        help="default: 4 s decisions with 4 x 1 s substeps; paper: one 4 s step "
+        "(the reference timing); default: the checkpoint's (default for baselines)",
+    )
+    p.add_argument(
+        "--greedy", action="store_true", help="learned policies: most likely valid command"
+    )
+    p.add_argument("--device", default="cpu", help="learned policies: torch device")
+    A.add_threads(p)
+    p.add_argument(
+        "--out", help="directory for episodes.csv, zones.csv, summary.json, manifest.json"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--backend",
+        choices=["builtin", "bluesky"],
+        default="builtin",
+        help="who flies the aircraft: the built-in simulator or BlueSky (quietsky[bluesky]; "
+        "one process per env)",
+    )
+
+
+def _runs(sub, baselines) -> None:
+    sim = sub.add_parser(
+        "simulate", help="run episodes of a policy and summarise both metric protocols"
+    )
+    sim.add_argument(
+        "--policy",
+        default="always-climb",
+        help=f"baseline ({', '.join(baselines)}; default always-climb), checkpoint path or "
+        "pretrained:rho=R",
+    )
+    _policy_run_args(sim, episodes=8, num_envs=8)
+    sim.set_defaults(func=run.cmd_simulate)
+    ev = sub.add_parser("evaluate", help="evaluate a checkpoint or a baseline over episodes")
+    ev.add_argument(
+        "--policy",
+        required=True,
+        help="checkpoint path (runs/NAME/best.pt), pretrained:rho=R or a baseline name",
+    )
+    _policy_run_args(ev, episodes=100, num_envs=8)
+    ev.set_defaults(func=run.cmd_evaluate)
+
+
+def _allow_change(p) -> None:
+    p.add_argument(
+        "--allow-scenario-change",
+        action="store_true",
+        help="resume although the scenario file changed since the run started",
+    )
+
+
+def _train(sub) -> None:
+    tr = sub.add_parser("train", help="train a D2MAV-A policy with PPO for one rho")
+    tr.add_argument(
+        "--rho",
+        type=A.rho,
+        required=True,
+        help="noise weight in [0, 1]: 0 separation only, 1 noise only",
+    )
+    tr.add_argument("--preset", default="fast", help="PPO preset: fast (default) or paper")
+    tr.add_argument(
+        "--env-preset",
+        default="default",
+        help="env preset: default (corrected MDP) or paper (the reference's)",
+    )
+    tr.add_argument("--scenario", default="south-austin")
+    tr.add_argument("--seed", type=A.seed, default=0)
+    g = tr.add_argument_group("budget (the first reached stops; default --minutes 5)")
+    g.add_argument("--steps", type=A.int_in(1, 10**15), help="total env steps (4 s x envs)")
+    g.add_argument(
+        "--minutes",
+        type=A.float_in(0.0, 525_600.0),
+        help="training wall-clock minutes (at least one update always runs)",
+    )
+    g.add_argument("--updates", type=_UPDATES, help="total PPO updates")
+    tr.add_argument("--out", help="run directory (default runs/rho<R>-<preset>-seed<S>)")
+    tr.add_argument(
+        "--resume", action="store_true", help="continue the run in --out from its last checkpoint"
+    )
+    _allow_change(tr)
+    tr.add_argument("--device", default="cpu", help="torch device (cpu, cuda, cuda:1, ...)")
+    tr.add_argument(
+        "--threads",
+        type=A.int_in(1, 4096),
+        help="torch threads of the optimisation (default: the preset's, 2; part of the run's "
+        "configuration: one thread count gives one result)",
+    )
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(func=run.cmd_train)
+
+
+def _sweep_args(p) -> None:
+    p.add_argument("--preset", default="fast", help="PPO preset (default fast)")
+    p.add_argument("--env-preset", default="default")
+    p.add_argument("--scenario", default="south-austin")
+    p.add_argument("--updates", type=_UPDATES, default=250, help="PPO updates per (rho, seed)")
+    p.add_argument(
+        "--episodes",
+        type=A.int_in(1, MAX_EPISODES),
+        default=100,
+        help="evaluation episodes per policy (default 100)",
+    )
+
+
+def _backend_args(p) -> None:
+    p.add_argument(
+        "--backend", choices=["local", "ray"], default="local", help="local (processes) or ray"
+    )
+    p.add_argument("--workers", type=_WORKERS, help="local: processes (default: CPU count)")
+    p.add_argument("--address", help="ray: cluster address (default: a local instance)")
+    _allow_change(p)
+    p.add_argument("--quiet", action="store_true")
+
+
+def _studies(sub) -> None:
+    sw = sub.add_parser(
+        "sweep", help="train and evaluate one policy per (rho, seed), and the baselines"
+    )
+    sw.add_argument(
+        "--rho",
+        default="0:1:0.1",
+        help="start:stop:step (stop included) or a comma list (default 0:1:0.1)",
+    )
+    sw.add_argument(
+        "--seeds",
+        type=A.int_in(1, MAX_SEEDS),
+        help="training seeds per rho (default 3; 1 with --pretrained)",
+    )
+    sw.add_argument(
+        "--pretrained",
+        action="store_true",
+        help="evaluate the policies shipped with the package instead of training (minutes)",
+    )
+    _sweep_args(sw)
+    sw.add_argument("--out", help="sweep directory (default runs/sweep-<preset>)")
+    _backend_args(sw)
+    sw.set_defaults(func=study.cmd_sweep)
+
+    pl = sub.add_parser("plot", help="the trade-off figures of a sweep (PNG and SVG)")
+    pl.add_argument("results", help="a sweep directory (or its results.csv)")
+    pl.add_argument("--out", help="figure directory (default RESULTS/figures)")
+    pl.set_defaults(func=study.cmd_plot)
+
+    rp = sub.add_parser("reproduce", help="the whole study: sweep, figures, Markdown report")
+    rp.add_argument(
+        "--quick",
+        action="store_true",
+        help="rho 0, 0.5, 1; one seed; 60 updates; 20 episodes (< 10 min on 2 cores)",
+    )
+    rp.add_argument(
+        "--pretrained",
+        action="store_true",
+        help="evaluate the shipped policies on the study's episodes instead of training",
+    )
+    rp.add_argument(
+        "--episodes",
+        type=A.int_in(1, MAX_EPISODES),
+        help="evaluation episodes per policy (default 100; 20 with --quick)",
+    )
+    rp.add_argument("--out", help="study directory (default runs/reproduce[-quick|-pretrained])")
+    _backend_args(rp)
+    rp.set_defaults(func=study.cmd_reproduce)
+
+    pt = sub.add_parser("pretrained", help="the policies shipped with the package")
+    pts = pt.add_subparsers(dest="pretrained_command", required=True)
+    pts.add_parser("list", help="list them with their recorded evaluation").set_defaults(
+        func=study.cmd_pretrained
+    )
+    pe = pts.add_parser("export", help="(maintainers) make a sweep's policies the shipped set")
+    pe.add_argument("sweep")
+    pe.add_argument("--seed", type=A.int_in(0, MAX_SEEDS), default=0)
+    pe.add_argument("--to", help="destination (default: the package's pretrained folder)")
+    pe.set_defaults(func=study.cmd_pretrained)
+
+
+def _viz(sub) -> None:
+    rpl = sub.add_parser("replay", help="record an episode and render it (GIF and HTML)")
+    rpl.add_argument("--policy", help="baseline, checkpoint path or pretrained:rho=R")
+    rpl.add_argument("--trajectory", help="render a saved .traj.npz instead of recording")
+    rpl.add_argument("--scenario", help="default: south-austin (or the checkpoint's)")
+    rpl.add_argument("--seed", type=A.seed, default=0)
+    rpl.add_argument("--greedy", action="store_true")
+    A.add_threads(rpl)
+    rpl.add_argument("--no-gif", action="store_true", help="only the HTML page")
+    rpl.add_argument(
+        "--out", required=True, help="output stem: writes STEM.traj.npz, STEM.html, STEM.gif"
+    )
+    rpl.set_defaults(func=viz.cmd_replay)
+
+    nm = sub.add_parser("noise-map", help="hourly noise level over a receiver grid")
+    nm.add_argument("--policy", help="baseline, checkpoint path or pretrained:rho=R")
+    nm.add_argument("--trajectory", help="use a saved .traj.npz instead of recording")
+    nm.add_argument("--compare", help="a second policy: difference map and area table")
+    nm.add_argument("--compare-trajectory", help="a second saved trajectory")
+    nm.add_argument("--scenario")
+    nm.add_argument("--seed", type=A.seed, default=0)
+    nm.add_argument("--greedy", action="store_true")
+    A.add_threads(nm)
+    nm.add_argument(
+        "--grid-m", type=_GRID_M, default=100.0, help="receiver spacing, m (default 100)"
+    )
+    nm.add_argument("--out", required=True, help="output directory")
+    nm.set_defaults(func=viz.cmd_noise_map)
+
+    vs = sub.add_parser(
+        "validate-sim",
+        help="the same schedule and policy on the built-in simulator and on BlueSky, side by side",
+    )
+    vs.add_argument(
+        "--policy",
+        action="append",
+        help="baseline to compare (repeatable; default always-climb and layer-by-route)",
+    )
+    vs.add_argument("--episodes", type=A.int_in(1, 10_000), default=1)
+    vs.add_argument("--seed", type=A.seed, default=0)
+    vs.add_argument("--scenario", default="south-austin")
+    vs.add_argument("--timing", choices=["default", "paper"], default="default")
+    vs.set_defaults(func=viz.cmd_validate_sim)
+
+    ex = sub.add_parser("export", help="export a scenario to another tool")
+    exs = ex.add_subparsers(dest="export_target", required=True)
+    exb = exs.add_parser("bluesky", help="a BlueSky scenario file (.scn)")
+    exb.add_argument("scenario", help="built-in name or path")
+    exb.add_argument("--out", required=True, help="the .scn file to write")
+    exb.add_argument(
+        "--trajectory",
+        help="replay a recorded episode's take-offs and level "
+        "changes (.traj.npz from quietsky replay)",
+    )
+    exb.set_defaults(func=viz.cmd_export)
+
+
+def _bench(sub) -> None:
+    b_ = sub.add_parser("bench", help="throughput benchmarks")
+    bs = b_.add_subparsers(dest="bench_command", required=True)
+    for name, helptext in (
+        ("sim", "simulator aircraft-steps per second at several num_envs"),
+        (
+            "env",
+            "full env step (simulation, observations, rewards, metrics) next to the "
+            "simulator alone",
+        ),
+    ):
+        b = bs.add_parser(name, help=helptext)
+        b.add_argument("--scenario", default="south-austin")
+        b.add_argument(
+            "--envs",
+            type=_int_list,
+            default=(1, 8, 64),
+            help="comma-separated num_envs (default 1,8,64)",
+        )
+        b.add_argument(
+            "--min-seconds",
+            type=_MIN_SECONDS,
+            default=3.0,
+            help="timed stepping per configuration (default 3)",
+        )
+        if name == "sim":
+            b.add_argument(
+                "--vs-bluesky",
+                action="store_true",
+                help="also BlueSky (quietsky[bluesky]) in the same run, and ratios",
+            )
+            b.add_argument(
+                "--substeps",
+                type=A.int_in(1, 1000),
+                default=4,
+                help="physics substeps (default 4; the env uses its default timing)",
+            )
+        b.set_defaults(func=bench.cmd_bench)
+    be = bs.add_parser(
+        "eval", help="learned-policy evaluation throughput: 1 thread, all cores and auto"
+    )
+    be.add_argument("--scenario", default="south-austin")
+    be.add_argument("--envs", type=_int_list, default=(1, 8, 32), help="comma-separated num_envs")
+    be.add_argument("--presets", default="fast,paper", help="PPO presets (default fast,paper)")
+    be.add_argument("--min-seconds", type=_MIN_SECONDS, default=3.0)
+    be.add_argument(
+        "--load",
+        type=A.int_in(0, 256),
+        default=0,
+        help="busy-looping processes to run meanwhile (measures a loaded machine; default 0)",
+    )
+    be.set_defaults(func=bench.cmd_bench_eval)
+    bn = bs.add_parser("noise-map", help="receiver-passages per second of the noise map")
+    bn.add_argument("--scenario", default="south-austin")
+    bn.add_argument("--grid-m", type=_GRID_M, default=100.0)
+    bn.set_defaults(func=bench.cmd_bench_noise)
+    bt = bs.add_parser("train", help="training throughput of both presets (rollout vs update)")
+    bt.add_argument("--scenario", default="south-austin")
+    bt.add_argument("--updates", type=A.int_in(1, 10_000), default=4)
+    bt.set_defaults(func=bench.cmd_bench_train)

@@ -1,0 +1,147 @@
+"""``sweep``, ``plot``, ``reproduce`` and ``pretrained``: studies over ρ."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+from quietsky.cli import args as A
+
+
+def _sweep_config(args):
+    from quietsky.experiments.sweep import SweepConfig, parse_rho_range
+
+    pretrained = getattr(args, "pretrained", False)
+    return SweepConfig(
+        rhos=parse_rho_range(args.rho),
+        seeds=args.seeds if args.seeds is not None else (1 if pretrained else 3),
+        source="pretrained" if pretrained else "train",
+        preset=args.preset,
+        env_preset=args.env_preset,
+        scenario=args.scenario,
+        train_updates=args.updates,
+        eval_episodes=args.episodes,
+    )
+
+
+def _progress_cb(total: int, quiet: bool, label: str):
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="cell", desc=label, disable=quiet, file=sys.stderr)
+    return bar, (lambda res: (bar.update(1), bar.set_postfix_str(res["cell"], refresh=False)))
+
+
+def cmd_sweep(args) -> int:
+    from quietsky.experiments.sweep import cells_of, run_sweep
+
+    cfg = _sweep_config(args)
+    out = A.out_dir(args.out or f"runs/sweep-{'pretrained' if args.pretrained else args.preset}")
+    bar, cb = _progress_cb(len(cells_of(cfg)), args.quiet, "sweep")
+    try:
+        run_sweep(
+            cfg,
+            out,
+            backend=args.backend,
+            workers=args.workers,
+            address=args.address,
+            on_done=cb,
+            allow_scenario_change=args.allow_scenario_change,
+        )
+    finally:
+        bar.close()
+    print(
+        f"sweep finished: {len(cfg.rhos)} rho x {cfg.seeds} seed(s) + "
+        f"{len(cfg.baselines)} baselines -> {out}/ (results.csv, zones.csv.gz, summary.csv)"
+    )
+    print(f"figures: quietsky plot {out} --out {out / 'figures'}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from quietsky.experiments.figures import plot_all
+    from quietsky.experiments.sweep import SweepResults
+
+    res = SweepResults.load(args.results)  # a missing or unfinished sweep fails first
+    out = A.out_dir(args.out or Path(args.results) / "figures")
+    paths = plot_all(res, out)
+    print(f"wrote {len(paths)} files to {out}/:")
+    for p in paths:
+        if p.suffix == ".png":
+            print(f"  {p.stem} (.png, .svg)")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from quietsky.experiments.report import FULL, QUICK, pretrained_study, reproduce
+    from quietsky.experiments.sweep import cells_of
+
+    if args.quick and args.pretrained:
+        raise A.CliError("--quick and --pretrained are two different studies; choose one")
+    cfg = pretrained_study(args.episodes) if args.pretrained else (QUICK if args.quick else FULL)
+    if args.episodes and not args.pretrained:
+        cfg = dataclasses.replace(cfg, eval_episodes=args.episodes)
+    kind = "-pretrained" if args.pretrained else ("-quick" if args.quick else "")
+    out = A.out_dir(args.out or f"runs/reproduce{kind}")
+    bar, cb = _progress_cb(len(cells_of(cfg)), args.quiet, "reproduce")
+    command = (
+        "quietsky " + " ".join(sys.argv[1:])
+        if sys.argv[1:2] == ["reproduce"]
+        else "quietsky reproduce"
+        + (" --quick" if args.quick else "")
+        + (" --pretrained" if args.pretrained else "")
+    )
+    try:
+        res = reproduce(
+            out,
+            config=cfg,
+            backend=args.backend,
+            workers=args.workers,
+            address=args.address,
+            on_done=cb,
+            command=command,
+            allow_scenario_change=args.allow_scenario_change,
+        )
+    finally:
+        bar.close()
+    print(
+        f"study finished in {res['wall_s'] / 60:.1f} min: report {res['report']}, "
+        f"{len(res['figures'])} figure files in {out / 'figures'}/"
+    )
+    for c in res["checks"]:
+        print(f"  [{'ok' if c.passed else 'FAILED'}] {c.name}: {c.value}")
+    return 0
+
+
+def cmd_pretrained(args) -> int:
+    from quietsky.pretrained import index
+
+    if args.pretrained_command == "list":
+        idx = index()
+        if not idx["policies"]:
+            print("no pretrained policies in this installation")
+            return 0
+        recipe = idx["recipe"]
+        print(
+            f"recipe: {recipe['command'] or '(sweep)'}; seed {recipe['seed']}; "
+            f"{recipe['evaluation']}"
+        )
+        for rho, entry in sorted(idx["policies"].items(), key=lambda kv: float(kv[0])):
+            s = entry["evaluation"]["sampled"]["summary"]
+            print(
+                f"  pretrained:rho={rho:<4}  clean LOS {s['clean_los_events']['mean']:6.1f}  "
+                f"clean noise {s['clean_median_noise_increase_db']['mean']:.2f} dB  "
+                f"top {s['clean_top_layer_fraction']['mean']:.3f}  ({entry['file']})"
+            )
+        return 0
+    from quietsky.experiments.pretrained import PRETRAINED_DIR, export_pretrained
+
+    dest = A.out_dir(args.to or PRETRAINED_DIR, "--to")
+    idx = export_pretrained(
+        args.sweep,
+        args.seed,
+        dest,
+        command=f"quietsky pretrained export {args.sweep} --seed {args.seed}",
+    )
+    print(f"exported {len(idx['policies'])} policies to {dest}/")
+    return 0

@@ -1,0 +1,181 @@
+"""A sweep's configuration and its cells: what to train and evaluate, and where it lives.
+
+A cell is one training run (one ρ, one seed) or one baseline. Training cells live in
+``cells/rho<R>-seed<S>/`` where ``<R>`` is the canonical text of ρ (:func:`rho_text`: the
+shortest decimal that reads back as exactly that float), so two different ρ values never share
+a directory (0.3 and 0.3000001 are ``rho0.3`` and ``rho0.3000001``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from quietsky.errors import QuietskyError
+from quietsky.io import file_sha256
+from quietsky.limits import MAX_EPISODES, MAX_SEEDS, MAX_SWEEP_CELLS
+from quietsky.policies import BASELINES
+
+EVAL_MODES = ("sampled", "greedy")
+SOURCES = ("train", "pretrained")
+
+
+class SweepError(QuietskyError, ValueError):
+    """Bad sweep arguments, or a directory holding a different sweep."""
+
+
+def rho_text(rho: float) -> str:
+    """Canonical, collision-free text of a ρ value: ``repr`` without a trailing ``.0``
+    (0 -> "0", 0.5 -> "0.5", 0.3000001 -> "0.3000001")."""
+    text = repr(float(rho))
+    return text[:-2] if text.endswith(".0") else text
+
+
+def parse_rho_range(text: str) -> tuple[float, ...]:
+    """``"0:1:0.1"`` (start:stop:step, stop included), ``"0,0.5,1"`` or ``"0.3"``."""
+    text = text.strip()
+    try:
+        parts = [float(p) for p in text.split(":" if ":" in text else ",") if p.strip()]
+    except ValueError:
+        parts = None
+    if parts is None or (":" in text and len(parts) != 3):
+        raise SweepError(
+            f"--rho {text!r}: expected start:stop:step (e.g. 0:1:0.1) or a comma list "
+            "(e.g. 0,0.5,1)"
+        )
+    if not all(np.isfinite(parts)):
+        raise SweepError(f"--rho {text!r}: every value must be a finite number")
+    if ":" in text:
+        start, stop, step = parts
+        if step <= 0:
+            raise SweepError(f"--rho {text!r}: the step must be > 0")
+        count = np.floor((stop - start) / step + 1e-9) + 1
+        if count > MAX_SWEEP_CELLS:
+            raise SweepError(
+                f"--rho {text!r}: {count:,.0f} values, more than the limit of "
+                f"{MAX_SWEEP_CELLS:,} sweep cells; use a coarser step"
+            )
+        values = [round(start + k * step, 10) for k in range(max(int(count), 0))]
+    else:
+        values = parts
+    if not values:
+        raise SweepError(f"--rho {text!r} is an empty range; e.g. 0:1:0.1 gives 0, 0.1, ..., 1")
+    bad = [v for v in values if not 0.0 <= v <= 1.0]
+    if bad:
+        raise SweepError(f"--rho {text!r}: every rho must be in [0, 1], got {bad[0]:g}")
+    return tuple(dict.fromkeys(values))
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    rhos: tuple[float, ...]
+    seeds: int = 3
+    preset: str = "fast"
+    env_preset: str = "default"
+    scenario: str = "south-austin"
+    train_updates: int = 250  # PPO updates per cell (a deterministic budget)
+    eval_episodes: int = 100
+    eval_seed: int = 20250117
+    baselines: tuple[str, ...] = BASELINES
+    eval_modes: tuple[str, ...] = EVAL_MODES
+    # "train": train every cell; "pretrained": evaluate the policies shipped with the package
+    # (one per rho, the seed recorded in their index) instead of training.
+    source: str = "train"
+
+    def __post_init__(self) -> None:
+        from quietsky.agent.ppo import PPO_PRESETS
+        from quietsky.env.vector import ENV_PRESETS
+
+        if not self.rhos:
+            raise SweepError("the rho range is empty")
+        for r in self.rhos:
+            if not 0.0 <= r <= 1.0:
+                raise SweepError(f"every rho must be in [0, 1], got {r:g}")
+        limits = {"seeds": MAX_SEEDS, "train_updates": 10**9, "eval_episodes": MAX_EPISODES}
+        for name, limit in limits.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= limit:
+                raise SweepError(f"{name} must be an integer in [1, {limit:,}], got {v!r}")
+        if len(self.rhos) * self.seeds > MAX_SWEEP_CELLS:
+            raise SweepError(
+                f"{len(self.rhos)} rho values x {self.seeds} seeds = "
+                f"{len(self.rhos) * self.seeds:,} cells, more than the limit of "
+                f"{MAX_SWEEP_CELLS:,}"
+            )
+        if self.preset not in PPO_PRESETS:
+            raise SweepError(
+                f"unknown preset {self.preset!r}; expected one of {', '.join(PPO_PRESETS)}"
+            )
+        if self.env_preset not in ENV_PRESETS:
+            raise SweepError(
+                f"unknown env preset {self.env_preset!r}; expected one of {', '.join(ENV_PRESETS)}"
+            )
+        unknown = [b for b in self.baselines if b not in BASELINES]
+        if unknown:
+            raise SweepError(f"unknown baseline {unknown[0]!r}; expected {', '.join(BASELINES)}")
+        unknown = [m for m in self.eval_modes if m not in EVAL_MODES]
+        if unknown:
+            raise SweepError(f"unknown evaluation mode {unknown[0]!r}; expected sampled, greedy")
+        if self.source not in SOURCES:
+            raise SweepError(f"unknown source {self.source!r}; expected train or pretrained")
+        if self.source == "pretrained":
+            from quietsky.pretrained import available
+
+            have = available()
+            if self.seeds != 1:
+                raise SweepError("a sweep of the pretrained policies has one seed (--seeds 1)")
+            missing = [r for r in self.rhos if not any(abs(r - h) < 1e-9 for h in have)]
+            if missing:
+                raise SweepError(
+                    f"no pretrained policy for rho = {missing[0]:g}; shipped: "
+                    f"{', '.join(f'{h:g}' for h in have) or 'none'}"
+                )
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SweepConfig:
+        names = {f.name for f in dataclasses.fields(cls)}
+        d = {k: v for k, v in d.items() if k in names}  # sweep.json also holds the scenario hash
+        for k in ("rhos", "baselines", "eval_modes"):
+            d[k] = tuple(d[k])
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class Cell:
+    kind: str  # "train" | "baseline"
+    rho: float | None = None
+    seed: int | None = None
+    baseline: str | None = None
+
+    @property
+    def name(self) -> str:
+        return f"rho{rho_text(self.rho)}-seed{self.seed}" if self.kind == "train" else self.baseline
+
+    def path(self, out: Path) -> Path:
+        if self.kind == "train":
+            return out / "cells" / self.name
+        return out / "baselines" / f"{self.baseline}.json"
+
+    def done(self, out: Path) -> bool:
+        """Finished: a baseline's file exists; a training cell's ``done.json`` names the
+        SHA-256 of the ``best.pt`` that is there now."""
+        p = self.path(out)
+        if self.kind != "train":
+            return p.exists()
+        try:
+            done = json.loads((p / "done.json").read_text())
+            return done.get("checkpoint_sha256") == file_sha256(p / "best.pt")
+        except (OSError, ValueError):
+            return False
+
+
+def cells_of(cfg: SweepConfig) -> list[Cell]:
+    train = [Cell("train", rho, seed) for seed in range(cfg.seeds) for rho in cfg.rhos]
+    return [Cell("baseline", baseline=b) for b in cfg.baselines] + train

@@ -1,0 +1,72 @@
+"""One resolver from a policy name to everything a run needs: policy, env, network, label.
+
+A policy is named by a baseline (``always-climb``), a checkpoint path (``runs/x/best.pt``) or a
+shipped policy (``pretrained:rho=0.3``). A learned policy brings its own env configuration (the
+one it was trained in); the caller may move it to another scenario, timing, ρ or backend.
+``simulate``, ``evaluate``, ``replay``, ``noise-map`` and the library all go through
+:func:`resolve_run`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from quietsky.env.vector import EnvConfig
+from quietsky.errors import ConfigError
+from quietsky.network import Network, build_network
+from quietsky.policies import BASELINES, make_policy
+from quietsky.scenario import load_scenario
+
+
+@dataclass
+class ResolvedRun:
+    policy: object
+    env_config: EnvConfig
+    net: Network
+    label: str
+    learned: bool
+
+
+def resolve_run(
+    name: str,
+    scenario: str | None = None,
+    greedy: bool = False,
+    rho: float | None = None,
+    backend: str = "builtin",
+    device: str = "cpu",
+    threads: int | None = None,
+    timing: str | None = None,
+) -> ResolvedRun:
+    """``name`` -> policy, env configuration, network and a label; overrides apply to the
+    policy's env (None keeps it: the checkpoint's, or the defaults for baselines)."""
+    changes = {"backend": backend}
+    if scenario:
+        changes["scenario"] = scenario
+    if timing:
+        changes["timing"] = timing
+    if rho is not None:
+        changes["rho"] = rho
+    if name in BASELINES:
+        env_config = EnvConfig().with_(**changes)
+        net = build_network(load_scenario(env_config.scenario))
+        return ResolvedRun(make_policy(name, net), env_config, net, name, False)
+    path = name
+    if name.startswith("pretrained:"):
+        from quietsky.pretrained import resolve
+
+        path = str(resolve(name))
+    if not path.endswith(".pt"):
+        raise ConfigError(
+            f"unknown policy {name!r}; expected a checkpoint path (.pt), pretrained:rho=R or "
+            f"one of {', '.join(BASELINES)}"
+        )
+    from quietsky.agent.device import check_device
+    from quietsky.agent.policy import load_policy
+
+    check_device(device)
+    policy, cfg = load_policy(path, greedy=greedy, device=device, threads=threads)
+    env_config = cfg.env.with_(**changes)
+    net = build_network(load_scenario(env_config.scenario))
+    return ResolvedRun(
+        policy, env_config, net, f"{name} ({'greedy' if greedy else 'sampled'})", True
+    )
