@@ -255,3 +255,35 @@ def test_cli_train_and_evaluate(crossing, tmp_path):
         [*Q, "train", "--rho", "1.5", "--updates", "1"], capture_output=True, text=True
     )
     assert p.returncode == 2 and "argument --rho: expected a finite number in [0, 1]" in p.stderr
+
+
+def test_resume_refuses_a_changed_scenario_unless_told(tmp_path):
+    scn = tmp_path / "c.toml"
+    scn.write_text(crossing_toml())
+    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=str(scn))
+    out = tmp_path / "run"
+    run_training(cfg, out, Budget(updates=5))
+    # same array sizes, other numbers: departures 60 s -> 65 s apart
+    scn.write_text(crossing_toml(spacing_s=65.0))
+    with pytest.raises(CheckpointError, match="changed since this run was checkpointed"):
+        run_training(cfg, out, Budget(updates=6), resume=True)
+    res = run_training(cfg, out, Budget(updates=6), resume=True, allow_scenario_change=True)
+    assert res.updates == 6
+    # other sizes: one more aircraft per route
+    scn.write_text(crossing_toml(per_route=5))
+    with pytest.raises(CheckpointError, match="changed since"):
+        run_training(cfg, out, Budget(updates=11), resume=True)
+    with pytest.raises(CheckpointError, match="cannot resume on it"):
+        run_training(cfg, out, Budget(updates=11), resume=True, allow_scenario_change=True)
+
+
+def test_a_fresh_run_refuses_a_directory_holding_a_run(crossing, trained):
+    cfg, out, _ = trained
+    with pytest.raises(CheckpointError, match="already holds a run"):
+        run_training(cfg, out, Budget(updates=1))
+
+
+def test_a_tiny_time_budget_still_makes_one_update(crossing, tmp_path):
+    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=crossing)
+    res = run_training(cfg, tmp_path / "t", Budget(minutes=1e-9))
+    assert res.updates == 1 and (tmp_path / "t" / "learning_curve.png").exists()

@@ -114,3 +114,22 @@ def test_bench_sim_runs():
 def test_bench_eval_runs():
     p = cli("bench", "eval", "--envs", "1", "--presets", "fast", "--min-seconds", "0.3")
     assert "auto / all cores" in p.stdout and "fast" in p.stdout
+
+
+def test_an_episode_cut_at_the_time_limit_is_flagged(tmp_path):
+    from tests.builders import scenario_toml
+
+    text = scenario_toml(
+        {"A": (0.0, 0.0), "B": (10000.0, 0.0)},
+        {"AB": ("A", "B", (0.0, 0.0), (10000.0, 0.0))},
+        {"AB": ["AB"]},
+        [("AB", 0.0), ("AB", 14390.0)],  # the second cannot arrive within the 4 h limit
+    )
+    scn = tmp_path / "late.toml"
+    scn.write_text(text)
+    out = tmp_path / "run"
+    p = cli("simulate", "--scenario", str(scn), "--episodes", "1", "--out", str(out), "--quiet")
+    assert "WARNING: 1 of 1 episode(s) were cut at the time limit of 14400 s" in p.stdout
+    assert "truncated" in (out / "episodes.csv").read_text().splitlines()[0]
+    summary = json.loads((out / "summary.json").read_text())  # strict JSON throughout
+    json.dumps(summary, allow_nan=False)

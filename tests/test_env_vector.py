@@ -1,6 +1,7 @@
 """The batched env: API checker, hand-built states with known answers, arguments (issue 3)."""
 
 import json
+from dataclasses import fields
 
 import numpy as np
 import pytest
@@ -316,3 +317,38 @@ def test_presets_load():
     assert paper.config.num_intruders == 50 and paper.sim.config.substeps == 1
     obs, _ = paper.reset()
     check_obs(obs, 50)
+
+
+def test_memory_grows_with_aircraft_not_their_square():
+    """100,000 scheduled aircraft in two envs: the state held a [E, A, A] pair array (18.6 GiB);
+    now every array is linear in A (issue 11)."""
+    import tracemalloc
+
+    from tests.builders import scenario_toml
+
+    text = scenario_toml(
+        {"A": (0.0, 0.0), "B": (10000.0, 0.0)},
+        {"AB": ("A", "B", (0.0, 0.0), (10000.0, 0.0))},
+        {"AB": ["AB"]},
+        [("AB", 0.0)],
+    )
+    text = text.replace(
+        'rule = "explicit"\ndepartures = [\n  { route = "AB", time_s = 0.0 },\n]',
+        'rule = "round-robin-by-first-link"\nspacing_s = 1.0',
+    ).replace("links = ['AB'] }", "links = ['AB'], demand = 100000 }")
+    net = build_network(parse_scenario(text, "big.toml"))
+    assert net.num_aircraft == 100_000
+    tracemalloc.start()
+    try:
+        env = VectorEnv(EnvConfig(), 2, network=net)
+        obs, _ = env.reset()
+        for _ in range(30):
+            obs, *_ = env.step(np.full((2, env.max_aircraft), 2))
+        assert obs.active.sum() > 0
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 400e6, f"{peak / 1e6:.0f} MB"
+    for f in fields(env.sim.state):  # no array of the state is [E, A, A]
+        v = getattr(env.sim.state, f.name)
+        assert not (isinstance(v, np.ndarray) and v.ndim >= 3), f.name

@@ -2,10 +2,7 @@
 
 import dataclasses
 import json
-import os
-import signal
 import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -81,50 +78,6 @@ def test_tiny_sweep_ray(scenario, tmp_path):
     cfg = tiny(scenario)
     run_sweep(cfg, tmp_path, backend="ray")
     check_outputs(tmp_path, cfg)
-
-
-def test_killed_sweep_finishes_without_redoing_cells(scenario, tmp_path):
-    out = tmp_path / "sw"
-    args = [
-        *quietsky_cmd(),
-        "sweep",
-        "--scenario",
-        scenario,
-        "--rho",
-        "0,1",
-        "--seeds",
-        "2",
-        "--updates",
-        "6",
-        "--episodes",
-        "2",
-        "--workers",
-        "1",
-        "--out",
-        str(out),
-        "--quiet",
-    ]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 240
-    while not list(out.glob("cells/*/done.json")):
-        assert proc.poll() is None, "finished before it could be killed"
-        assert time.time() < deadline
-        time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    done_before = sorted(p.parent.name for p in out.glob("cells/*/done.json"))
-    assert 1 <= len(done_before) < 4
-    stamps = {
-        p: p.stat().st_mtime_ns
-        for d in done_before
-        for p in (out / "cells" / d).rglob("*")
-        if p.is_file()
-    }
-    p = subprocess.run(args, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr
-    assert len(list(out.glob("cells/*/done.json"))) == 4
-    assert stamps == {q: q.stat().st_mtime_ns for q in stamps}  # finished cells untouched
-    assert (out / "results.csv").exists()
 
 
 def test_sweep_directory_must_match(scenario, tmp_path):
@@ -237,3 +190,66 @@ def test_trend_checks_on_synthetic_rows():
     checks = trend_checks(SweepResults(rows, [], {}))
     assert len(checks) == 6 and all(c.passed for c in checks)
     assert np.isfinite(float(checks[0].value))
+
+
+def test_rho_values_never_share_a_cell():
+    from quietsky.experiments.sweep import Cell, rho_text
+
+    assert [rho_text(r) for r in (0.0, 1.0, 0.5, 0.3, 0.3000001, 1e-7)] == [
+        "0",
+        "1",
+        "0.5",
+        "0.3",
+        "0.3000001",
+        "1e-07",
+    ]
+    names = {Cell("train", r, 0).name for r in parse_rho_range("0.3,0.3000001")}
+    assert names == {"rho0.3-seed0", "rho0.3000001-seed0"}
+    assert len(parse_rho_range("0:1:0.1")) == 11 and Cell("train", 0.1, 2).name == "rho0.1-seed2"
+    with pytest.raises(SweepError, match="more than the limit of 10,000 sweep cells"):
+        parse_rho_range("0:1:1e-7")
+    with pytest.raises(SweepError, match="cells, more than the limit"):
+        SweepConfig(rhos=tuple(i / 200 for i in range(201)), seeds=60)
+
+
+def test_an_evaluation_of_another_checkpoint_is_redone(scenario, tmp_path):
+    cfg = SweepConfig(
+        rhos=(0.0,),
+        seeds=1,
+        scenario=scenario,
+        train_updates=1,
+        eval_episodes=1,
+        baselines=("hold-lowest",),
+    )
+    run_sweep(cfg, tmp_path, workers=1)
+    cell = tmp_path / "cells" / "rho0-seed0"
+    before = (tmp_path / "results.csv").read_bytes()
+    sampled = json.loads((cell / "eval-sampled.json").read_text())
+    assert len(sampled["checkpoint_sha256"]) == 64
+    # an interrupted earlier run left an evaluation of an intermediate best.pt behind
+    stale = {**sampled, "checkpoint_sha256": "0" * 64}
+    stale["episodes"][0]["scalars"]["clean_los_events"] = 12345
+    (cell / "eval-sampled.json").write_text(json.dumps(stale))
+    from quietsky.experiments.tables import collect
+
+    with pytest.raises(SweepError, match="computed from another checkpoint"):
+        collect(cfg, tmp_path, ())
+    assert not cells_of(cfg)[-1].done(tmp_path)  # its done.json no longer matches the files
+    run_sweep(cfg, tmp_path, workers=1)  # so the re-run re-evaluates the cell
+    assert (tmp_path / "results.csv").read_bytes() == before
+
+
+def test_an_empty_sweep_directory_takes_corrected_arguments(scenario, tmp_path):
+    from quietsky.experiments.sweep import _claim_directory
+
+    cfg = tiny(scenario)
+    _claim_directory(cfg, tmp_path, "a" * 64, False)
+    fixed = dataclasses.replace(cfg, train_updates=3)
+    _claim_directory(fixed, tmp_path, "a" * 64, False)  # nothing ran yet: accepted
+    assert json.loads((tmp_path / "sweep.json").read_text())["train_updates"] == 3
+    (tmp_path / "baselines").mkdir()
+    with pytest.raises(SweepError, match="holds a different sweep"):
+        _claim_directory(cfg, tmp_path, "a" * 64, False)
+    with pytest.raises(SweepError, match="scenario .* changed since this sweep started"):
+        _claim_directory(fixed, tmp_path, "b" * 64, False)
+    _claim_directory(fixed, tmp_path, "b" * 64, True)

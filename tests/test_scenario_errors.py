@@ -259,3 +259,55 @@ def test_file_not_found(tmp_path):
 def test_errors_from_text_name_the_given_file():
     with pytest.raises(ScenarioError, match="^given.toml: "):
         parse_scenario(BASE.replace("[layers]", "[layer]"), "given.toml")
+
+
+# -- values that used to validate and then crash a command (issue 11) ----------------------------
+
+
+@pytest.mark.parametrize(
+    "old,new,fragments",
+    [
+        ("[1000, 1500, 2000]", "[1000, nan, 2000]", ["key 'altitudes_ft'", "finite numbers"]),
+        ("[1000, 1500, 2000]", "[1000, inf]", ["key 'altitudes_ft'", "finite numbers"]),
+        ("[1000, 1500, 2000]", "[1000, 200000]", ["altitudes in \\(0, 20,000\\] ft"]),
+        ("[1000, 1500, 2000]", "[1000]", ["at least 2 layers"]),
+        ("demand = 2 }", "demand = 0 }", ["key 'demand'", r"demand in \[1, 200000\]"]),
+        ("demand = 2 }", "demand = 1000000000000 }", ["key 'demand'", r"\[1, 200000\]"]),
+        ("spacing_s = 120.0", "spacing_s = 120.0\nstart_s = 1e15", ["key 'start_s'", "time"]),
+        ("cruise_cas_kt = 60.0", "cruise_cas_kt = 6000.0", ["key 'cruise_cas_kt'", "kt"]),
+        ("zone_radius_m = 1200.0 }", "zone_radius_m = 1e9 }", ["key 'zone_radius_m'"]),
+    ],
+)
+def test_values_that_would_crash_later_are_rejected(tmp_path, old, new, fragments):
+    fails(BASE.replace(old, new, 1), tmp_path, *fragments)
+
+
+def test_total_demand_limit_fails_fast(tmp_path):
+    text = BASE.replace("demand = 2 }", "demand = 150000 }").replace(
+        "demand = 1 }", "demand = 150000 }"
+    )
+    fails(text, tmp_path, r"\[demand\]", "300,000 aircraft, more than the limit of 200,000")
+
+
+def test_an_empty_explicit_schedule_is_rejected(tmp_path):
+    text = (
+        BASE.replace(
+            'rule = "round-robin-by-first-link"\nspacing_s = 120.0',
+            'rule = "explicit"\ndepartures = []',
+        )
+        .replace(", demand = 2 }", " }")
+        .replace(", demand = 1 }", " }")
+    )
+    fails(text, tmp_path, r"\[schedule\]", "at least one departure")
+
+
+def test_deeply_nested_arrays_are_a_located_error(tmp_path):
+    fails(BASE + "junk = " + "[" * 5000 + "]" * 5000 + "\n", tmp_path, "nested too deeply")
+
+
+def test_scenario_errors_survive_pickling():
+    import pickle
+
+    e = ScenarioError("f.toml", "[layers]", "bad")
+    back = pickle.loads(pickle.dumps(e))
+    assert str(back) == str(e) and back.where == "[layers]"

@@ -209,3 +209,71 @@ def bench_eval(
             h.terminate()
             h.join()
     return out
+
+
+# -- soak: memory over many episodes --------------------------------------------------------------
+
+
+def rss_mb() -> float:
+    """Current resident set size of this process, MB (Linux; peak RSS elsewhere)."""
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+    except OSError:  # pragma: no cover - not Linux
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def bench_soak(
+    scenario: str = "south-austin",
+    simulate_episodes: int = 1000,
+    learned_episodes: int = 200,
+    learned_policy: str = "pretrained:rho=0.5",
+    num_envs: int = 8,
+    blocks: int = 10,
+    on_block=None,
+) -> dict:
+    """Run many episodes in this process, in blocks, and sample memory after each block.
+
+    Phase 1: ``simulate_episodes`` of the ``random`` baseline; phase 2: ``learned_episodes``
+    of a learned policy (sampled); each phase in ``blocks`` blocks. Each sample: episodes so
+    far, RSS (MB) and the number of live Python objects after a garbage collection, so growth
+    can be told apart: Python objects that pile up (a leak) or allocator pages that stay
+    mapped (not one).
+    """
+    import gc
+
+    from quietsky.experiments.resolve import resolve_run
+    from quietsky.experiments.simulate import run_episodes
+
+    phases = {}
+    start = {"rss_mb": rss_mb(), "objects": len(gc.get_objects())}
+    for phase, name, total in (
+        ("simulate", "random", simulate_episodes),
+        ("learned", learned_policy, learned_episodes),
+    ):
+        run = resolve_run(name, scenario, threads=1)
+        samples, done, k = [], 0, 0
+        block = max(1, -(-total // blocks))
+        while done < total:
+            n = min(block, total - done)
+            run_episodes(run.net, run.policy, n, seed=k, num_envs=min(num_envs, n))
+            done += n
+            k += 1
+            gc.collect()
+            samples.append({"episodes": done, "rss_mb": rss_mb(), "objects": len(gc.get_objects())})
+            if on_block is not None:
+                on_block(phase, samples[-1])
+        phases[phase] = samples
+    return {"start": start, "phases": phases}
+
+
+def growth_kb_per_episode(samples: list[dict]) -> tuple[float, float]:
+    """RSS growth, KB per episode, over the first and the second half of the samples."""
+    if len(samples) < 3:
+        return float("nan"), float("nan")
+    mid = len(samples) // 2
+
+    def slope(a: dict, b: dict) -> float:
+        return (b["rss_mb"] - a["rss_mb"]) * 1000.0 / max(1, b["episodes"] - a["episodes"])
+
+    return slope(samples[0], samples[mid]), slope(samples[mid], samples[-1])

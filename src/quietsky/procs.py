@@ -29,9 +29,11 @@ class Terminated(BaseException):
     """The process received SIGTERM (raised in the main thread, like KeyboardInterrupt)."""
 
 
-def die_with_parent(poll_s: float = 0.5) -> None:
-    """Make this process exit when its parent process dies, however the parent died."""
-    parent = os.getppid()
+def die_with_parent(parent: int | None = None, poll_s: float = 0.5) -> None:
+    """Make this process exit when its parent process (``parent``: the pid the parent passed
+    down; default: the current parent) dies, however the parent died. A worker that starts
+    after its parent already died (a start-up of seconds is a real window) exits at once."""
+    parent = parent if parent is not None else os.getppid()
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
@@ -47,9 +49,9 @@ def die_with_parent(poll_s: float = 0.5) -> None:
     threading.Thread(target=watch, name="quietsky-parent-watch", daemon=True).start()
 
 
-def worker_init() -> None:
-    """Initializer of every quietsky worker process."""
-    die_with_parent()
+def worker_init(parent: int | None = None) -> None:
+    """Initializer of every quietsky worker process (``parent``: the driver's pid)."""
+    die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -57,8 +59,13 @@ def worker_init() -> None:
 def process_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
     """A spawn-context pool of :func:`worker_init` workers; on any exit from the block other
     than normal completion (an error, Ctrl-C, SIGTERM) the workers are killed at once."""
+    # a killed worker leaves the pool's semaphores to the resource tracker, which would warn
+    os.environ.setdefault("PYTHONWARNINGS", "ignore::UserWarning:multiprocessing.resource_tracker")
     pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=get_context("spawn"), initializer=worker_init
+        max_workers=workers,
+        mp_context=get_context("spawn"),
+        initializer=worker_init,
+        initargs=(os.getpid(),),
     )
     try:
         yield pool
@@ -69,8 +76,12 @@ def process_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
 
 
 def kill_pool(pool: ProcessPoolExecutor) -> None:
-    """Stop a pool now: cancel what has not started, SIGKILL the workers, reap them."""
+    """Stop a pool now: cancel what has not started, SIGKILL the workers (also one that was
+    being started when the interruption came), reap them."""
+    import multiprocessing
+
     procs = list(getattr(pool, "_processes", {}).values())  # no public API for the workers
+    procs += [p for p in multiprocessing.active_children() if p not in procs]
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
         with contextlib.suppress(Exception):

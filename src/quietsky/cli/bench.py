@@ -142,3 +142,34 @@ def cmd_bench_train(args) -> int:
         n = sum(per_update) / len(per_update) if per_update else h[0]["transitions"]
         print(f"{name:>6}  {n / (ro + up):>13,.0f}  {ro:>9.2f}  {up:>8.2f}  {n:>14,.0f}")
     return 0
+
+
+def cmd_bench_soak(args) -> int:
+    from quietsky.bench import bench_soak, growth_kb_per_episode, machine
+
+    print(
+        f"quietsky {__version__} · soak · {args.scenario} · {args.simulate:,} episodes of "
+        f"random, then {args.learned:,} of {args.policy} (sampled), {args.num_envs} envs"
+    )
+    print(f"machine: {machine()}")
+    print(f"{'phase':>8}  {'episodes':>8}  {'RSS MB':>8}  {'Python objects':>14}")
+
+    def show(phase, s):
+        print(
+            f"{phase:>8}  {s['episodes']:>8}  {s['rss_mb']:>8.1f}  {s['objects']:>14,}", flush=True
+        )
+
+    res = bench_soak(
+        args.scenario, args.simulate, args.learned, args.policy, args.num_envs, on_block=show
+    )
+    st = res["start"]
+    print(f"start: RSS {st['rss_mb']:.1f} MB, {st['objects']:,} Python objects")
+    for phase, samples in res["phases"].items():
+        first, second = growth_kb_per_episode(samples)
+        objs = samples[-1]["objects"] - samples[0]["objects"]
+        print(
+            f"{phase}: RSS {samples[0]['rss_mb']:.1f} -> {samples[-1]['rss_mb']:.1f} MB; "
+            f"growth {first:.1f} KB/episode in the first half, {second:.1f} in the second; "
+            f"Python objects {objs:+,} from the first block to the last"
+        )
+    return 0

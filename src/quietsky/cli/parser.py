@@ -369,6 +369,13 @@ def _bench(sub) -> None:
         help="busy-looping processes to run meanwhile (measures a loaded machine; default 0)",
     )
     be.set_defaults(func=bench.cmd_bench_eval)
+    bk = bs.add_parser("soak", help="memory over many episodes (is there a leak?)")
+    bk.add_argument("--scenario", default="south-austin")
+    bk.add_argument("--simulate", type=A.int_in(1, 10**6), default=1000, help="random episodes")
+    bk.add_argument("--learned", type=A.int_in(1, 10**6), default=200, help="learned episodes")
+    bk.add_argument("--policy", default="pretrained:rho=0.5", help="the learned policy")
+    bk.add_argument("--num-envs", type=A.num_envs, default=8)
+    bk.set_defaults(func=bench.cmd_bench_soak)
     bn = bs.add_parser("noise-map", help="receiver-passages per second of the noise map")
     bn.add_argument("--scenario", default="south-austin")
     bn.add_argument("--grid-m", type=_GRID_M, default=100.0)

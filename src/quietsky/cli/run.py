@@ -17,6 +17,7 @@ def cmd_evaluate(args) -> int:
     """simulate and evaluate: the same run with different defaults."""
     from tqdm import tqdm
 
+    from quietsky.env.vector import check_horizon
     from quietsky.experiments.resolve import resolve_run
     from quietsky.experiments.results import manifest, summary_of, write_run
     from quietsky.experiments.simulate import run_episodes
@@ -33,23 +34,26 @@ def cmd_evaluate(args) -> int:
         args.timing,
     )
     env_config = run.env_config
-    if env_config.backend == "bluesky":  # fail before any progress output
+    check_horizon(run.net, env_config)  # fail before any progress output
+    if env_config.backend == "bluesky":
         from quietsky.bluesky.session import require_bluesky
 
         require_bluesky()
     bar = tqdm(
         total=args.episodes, unit="episode", desc=run.label, disable=args.quiet, file=sys.stderr
     )
-    records = run_episodes(
-        run.net,
-        run.policy,
-        args.episodes,
-        args.seed,
-        args.num_envs,
-        env_config,
-        on_episode=lambda r: bar.update(1),
-    )
-    bar.close()
+    try:
+        records = run_episodes(
+            run.net,
+            run.policy,
+            args.episodes,
+            args.seed,
+            args.num_envs,
+            env_config,
+            on_episode=lambda r: bar.update(1),
+        )
+    finally:
+        bar.close()
     sc = run.net.scenario
     summary = summary_of(records)
     if out is not None:

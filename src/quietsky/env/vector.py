@@ -142,6 +142,20 @@ ENV_PRESETS = {
 }
 
 
+def check_horizon(net, config: EnvConfig) -> None:
+    """A :class:`ConfigError` unless some flight departs within the episode time limit (an
+    episode without flights would report zeros as if they were results)."""
+    deps = net.ac_dep_time_s
+    if deps.size == 0:
+        raise ConfigError(f"scenario {net.scenario.name!r}: the schedule has no flights")
+    if deps.min() >= config.max_episode_s:
+        raise ConfigError(
+            f"scenario {net.scenario.name!r}: no flight departs within the episode limit of "
+            f"{config.max_episode_s:g} s (the first departs at {deps.min():g} s); an episode "
+            "would hold no flights"
+        )
+
+
 class VectorEnv:
     """``num_envs`` episodes of the scenario in lockstep; arrays in, arrays out."""
 
@@ -163,15 +177,7 @@ class VectorEnv:
         self.net = (
             network if network is not None else build_network(load_scenario(self.config.scenario))
         )
-        deps = self.net.ac_dep_time_s
-        if deps.size == 0:
-            raise ConfigError(f"scenario {self.net.scenario.name!r}: the schedule has no flights")
-        if deps.min() >= self.config.max_episode_s:
-            raise ConfigError(
-                f"scenario {self.net.scenario.name!r}: no flight departs within the episode "
-                f"limit of {self.config.max_episode_s:g} s (the first departs at "
-                f"{deps.min():g} s); an episode would hold no flights"
-            )
+        check_horizon(self.net, self.config)
         sep = self.net.scenario.separation
         sim_cls = Simulator
         if self.config.backend == "bluesky":
@@ -285,6 +291,20 @@ class VectorEnv:
 
     def set_state(self, state: dict[str, np.ndarray]) -> Observation:
         """Restore :meth:`get_state` output; returns the current observation."""
+        for f in fields(self.sim.state):  # per-slot arrays must fit this env's allocation
+            cur, v = getattr(self.sim.state, f.name), np.asarray(state[f"state.{f.name}"])
+            if isinstance(cur, np.ndarray) and cur.ndim == 2 and v.shape != cur.shape:
+                raise ValueError(
+                    f"state.{f.name} has shape {v.shape}, this env {cur.shape} (envs x aircraft "
+                    "slots): the scenario or the number of envs differs"
+                )
+        for f in fields(self.sim.metrics):
+            cur, v = getattr(self.sim.metrics, f.name), np.asarray(state[f"metrics.{f.name}"])
+            if v.shape != cur.shape:
+                raise ValueError(
+                    f"metrics.{f.name} has shape {v.shape}, this env {cur.shape}: the scenario "
+                    "or the number of envs differs"
+                )
         for f in fields(self.sim.state):
             v = np.asarray(state[f"state.{f.name}"])
             setattr(

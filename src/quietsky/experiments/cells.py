@@ -165,13 +165,18 @@ class Cell:
 
     def done(self, out: Path) -> bool:
         """Finished: a baseline's file exists; a training cell's ``done.json`` names the
-        SHA-256 of the ``best.pt`` that is there now."""
+        SHA-256 of the ``best.pt`` and of each evaluation file that are there now."""
         p = self.path(out)
         if self.kind != "train":
             return p.exists()
         try:
             done = json.loads((p / "done.json").read_text())
-            return done.get("checkpoint_sha256") == file_sha256(p / "best.pt")
+            if done.get("checkpoint_sha256") != file_sha256(p / "best.pt"):
+                return False
+            evals = done.get("evals") or {}
+            return bool(evals) and all(
+                file_sha256(p / f"eval-{m}.json") == sha for m, sha in evals.items()
+            )
         except (OSError, ValueError):
             return False
 

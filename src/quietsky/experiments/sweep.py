@@ -183,7 +183,10 @@ def _evaluate_cell(
                 "episodes": _episode_rows(recs),
             },
         )
-    atomic_write_json(run_dir / "done.json", {"cell": cell.name, "checkpoint_sha256": sha})
+    evals = {m: file_sha256(run_dir / f"eval-{m}.json") for m in cfg.eval_modes}
+    atomic_write_json(
+        run_dir / "done.json", {"cell": cell.name, "checkpoint_sha256": sha, "evals": evals}
+    )
 
 
 def _recorded_sha(path: Path) -> str | None:
