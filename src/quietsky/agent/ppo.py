@@ -60,6 +60,7 @@ from quietsky.agent.threads import auto_threads, macs_per_row
 from quietsky.env.observation import Observation
 from quietsky.env.vector import ENV_PRESETS, EnvConfig, VectorEnv
 from quietsky.errors import ConfigError
+from quietsky.io import atomic_write_bytes
 from quietsky.limits import MAX_MINUTES
 
 # ---------------------------------------------------------------------------------------------
@@ -390,9 +391,15 @@ def train(
     evaluate: Callable[[D2MAVA, TrainConfig, int], dict] | None = None,
     logger=None,
     allow_scenario_change: bool = False,
+    snapshot_every: int | None = None,
 ) -> TrainResult:
     """Train until ``budget`` is spent (a fresh run makes at least one update); everything goes
     to ``out_dir``.
+
+    ``snapshot_every`` (a multiple of ``eval_every``) keeps a copy of ``best.pt`` as it stands
+    after every such update in ``snapshots/best-u<update>.pt``: the ``best.pt`` a run with that
+    many updates would have produced (nothing in a run depends on its budget), so a learning
+    curve of the final selection can be drawn after one run.
 
     ``evaluate(model, cfg, update) -> dict`` (with ``return_per_aircraft``) runs the periodic
     evaluation; ``logger`` receives ``log(row: dict, step: int)`` calls (TensorBoard, CSV).
@@ -400,8 +407,9 @@ def train(
     ``allow_scenario_change``.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     ppo = cfg.ppo
+    check_snapshot_every(snapshot_every, ppo.eval_every)
+    out.mkdir(parents=True, exist_ok=True)
     dev = check_device(device)
     if dev.type == "cuda":
         # deterministic cuBLAS needs a fixed workspace (set before the first CUDA call)
@@ -619,6 +627,8 @@ def train(
                     },
                 )
             row["eval"] = ev
+        if snapshot_every and prog["update"] % snapshot_every == 0:
+            _snapshot(out, prog["update"])
         if on_update is not None:
             on_update(row)
         if prog["update"] % ppo.checkpoint_every == 0 or is_last:
@@ -651,6 +661,27 @@ def train(
         history,
         evals,
     )
+
+
+def check_snapshot_every(snapshot_every: int | None, eval_every: int) -> None:
+    if snapshot_every is None:
+        return
+    ok = isinstance(snapshot_every, int) and not isinstance(snapshot_every, bool)
+    if not ok or snapshot_every < 1 or snapshot_every % eval_every:
+        raise ConfigError(
+            f"snapshot_every must be a positive multiple of the preset's eval_every "
+            f"({eval_every}), got {snapshot_every!r}"
+        )
+
+
+def snapshot_path(out: Path, update: int) -> Path:
+    return Path(out) / "snapshots" / f"best-u{update:06d}.pt"
+
+
+def _snapshot(out: Path, update: int) -> None:
+    best = out / "best.pt"
+    if best.exists():
+        atomic_write_bytes(snapshot_path(out, update), best.read_bytes())
 
 
 def _explained_variance(v: np.ndarray, r: np.ndarray) -> float:

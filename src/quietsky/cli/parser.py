@@ -234,6 +234,17 @@ def _studies(sub) -> None:
         "evaluated at every rho of the grid on the same episodes",
     )
     sw.add_argument(
+        "--conditioned-updates",
+        type=_UPDATES,
+        help="PPO updates of each rho-conditioned policy (default: --updates)",
+    )
+    sw.add_argument(
+        "--snapshot-every",
+        type=A.int_in(1, 10**9),
+        help="keep each cell's best.pt every N updates (a multiple of the preset's evaluation "
+        "interval, 10 for fast) for `quietsky curve`",
+    )
+    sw.add_argument(
         "--pretrained",
         action="store_true",
         help="evaluate the policies shipped with the package instead of training (minutes)",
@@ -247,6 +258,22 @@ def _studies(sub) -> None:
     pl.add_argument("results", help="a sweep directory (or its results.csv)")
     pl.add_argument("--out", help="figure directory (default RESULTS/figures)")
     pl.set_defaults(func=study.cmd_plot)
+
+    cv = sub.add_parser(
+        "curve", help="learning curves of a sweep's front: hypervolume against PPO updates"
+    )
+    cv.add_argument("sweep", help="a sweep directory run with --snapshot-every N")
+    cv.add_argument(
+        "--episodes",
+        type=A.int_in(1, MAX_EPISODES),
+        default=20,
+        help="evaluation episodes per snapshot: the first N of the sweep's (default 20)",
+    )
+    cv.add_argument("--modes", default="sampled,greedy", help="evaluation modes (default both)")
+    cv.add_argument("--updates", help="only these update counts (comma list; default all)")
+    cv.add_argument("--workers", type=_WORKERS, help="processes (default: CPU count)")
+    cv.add_argument("--quiet", action="store_true")
+    cv.set_defaults(func=study.cmd_curve)
 
     rp = sub.add_parser("reproduce", help="the whole study: sweep, figures, Markdown report")
     rp.add_argument(

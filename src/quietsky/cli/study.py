@@ -23,6 +23,8 @@ def _sweep_config(args):
         train_updates=args.updates,
         eval_episodes=args.episodes,
         conditioned=getattr(args, "conditioned", False),
+        conditioned_updates=getattr(args, "conditioned_updates", None),
+        snapshot_every=getattr(args, "snapshot_every", None),
     )
 
 
@@ -73,6 +75,49 @@ def cmd_plot(args) -> int:
     for p in paths:
         if p.suffix == ".png":
             print(f"  {p.stem} (.png, .svg)")
+    return 0
+
+
+def _int_list(text: str | None, option: str) -> list[int] | None:
+    if text is None:
+        return None
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values or min(values) < 1:
+        raise A.CliError(f"{option} {text!r}: expected a comma list of update counts, e.g. 40,80")
+    return values
+
+
+def cmd_curve(args) -> int:
+    from quietsky.experiments.curve import FAMILIES, prepare_curve, run_curve
+
+    out = Path(args.sweep)
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    updates = _int_list(args.updates, "--updates")
+    _, tasks = prepare_curve(out, args.episodes, modes, updates)
+    total = len(tasks)
+    bar, cb = _progress_cb(total, args.quiet, "curve")
+    try:
+        res = run_curve(out, args.episodes, modes, updates, args.workers, cb)
+    finally:
+        bar.close()
+    rows = res["rows"]
+    cols = [(f, p) for f in FAMILIES for p in ("clean", "paper") if (f, p) in res["plateaus"]]
+    hv = {(r["update"], r["family"], r["protocol"]): r["hypervolume"] for r in rows}
+    print(
+        "hypervolume by PPO updates per policy (" + f"{args.episodes} episodes; "
+        f"baselines' front {rows[0]['hv_baselines']:.3f} clean, "
+        f"{next(r['hv_baselines'] for r in rows if r['protocol'] == 'paper'):.3f} paper)"
+    )
+    print("  updates  " + "  ".join(f"{f[:11]:>11} {p:<5}" for f, p in cols))
+    for u in sorted({r["update"] for r in rows}):
+        cells = [hv.get((u, f, p)) for f, p in cols]
+        print(f"  {u:7d}  " + "  ".join(f"{'':>17}" if v is None else f"{v:17.3f}" for v in cells))
+    for (f, p), u in res["plateaus"].items():
+        print(f"  {f} {p}: within 2 % of its best hypervolume from update {u}")
+    print(f"wrote {out / 'curve.csv'} and {out / 'curve.png'} (.svg)")
     return 0
 
 

@@ -88,6 +88,10 @@ class SweepConfig:
     # also train one rho-conditioned policy per seed (rho uniform on [min, max] of rhos) and
     # evaluate it at every rho of the grid, on the same episodes as the per-rho policies
     conditioned: bool = False
+    # PPO updates of each conditioned policy (None: train_updates)
+    conditioned_updates: int | None = None
+    # keep best.pt every this many updates (cells/<cell>/snapshots/) for learning curves
+    snapshot_every: int | None = None
 
     def __post_init__(self) -> None:
         from quietsky.agent.ppo import PPO_PRESETS
@@ -103,6 +107,17 @@ class SweepConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= limit:
                 raise SweepError(f"{name} must be an integer in [1, {limit:,}], got {v!r}")
+        for name in ("conditioned_updates", "snapshot_every"):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise SweepError(f"{name} must be an integer >= 1 or unset, got {v!r}")
+        if self.snapshot_every is not None:
+            every = PPO_PRESETS[self.preset].eval_every if self.preset in PPO_PRESETS else 1
+            if self.snapshot_every % every:
+                raise SweepError(
+                    f"snapshot_every must be a multiple of the {self.preset!r} preset's "
+                    f"evaluation interval ({every} updates), got {self.snapshot_every}"
+                )
         if len(self.rhos) * self.seeds > MAX_SWEEP_CELLS:
             raise SweepError(
                 f"{len(self.rhos)} rho values x {self.seeds} seeds = "
@@ -169,6 +184,12 @@ class Cell:
         if self.kind in ("train", "conditioned"):
             return out / "cells" / self.name
         return out / "baselines" / f"{self.baseline}.json"
+
+    def updates(self, cfg: SweepConfig) -> int:
+        """This cell's training budget in PPO updates."""
+        if self.kind == "conditioned" and cfg.conditioned_updates is not None:
+            return cfg.conditioned_updates
+        return cfg.train_updates
 
     def evaluations(self, cfg: SweepConfig) -> list[tuple[str, float, str]]:
         """(mode, rho, file name) of each evaluation of a learned cell: one per mode, or for

@@ -138,7 +138,7 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
     if last.exists():  # resume with the run's own thread count: one configuration, one result
         ck = load_checkpoint(last)
         threads = TrainConfig.from_dict(ck["config"]).ppo.num_threads
-        done = ck["progress"]["update"] >= cfg.train_updates
+        done = ck["progress"]["update"] >= cell.updates(cfg)
     else:
         done = False
     extra = {}
@@ -154,9 +154,10 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
         run_training(
             tcfg,
             run_dir,
-            Budget(updates=cfg.train_updates),
+            Budget(updates=cell.updates(cfg)),
             resume=last.exists(),
             allow_scenario_change=allow_scenario_change,
+            snapshot_every=cfg.snapshot_every,
         )
     return tcfg.env
 

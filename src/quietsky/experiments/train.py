@@ -204,16 +204,21 @@ def run_training(
     device: str = "cpu",
     on_update=None,
     allow_scenario_change: bool = False,
+    snapshot_every: int | None = None,
 ) -> TrainResult:
     """Train into ``out_dir`` (locked for the run's lifetime: a second run there fails at
     once, naming this one). A fresh run refuses a directory that already holds one; a resume
     checks configuration and scenario against ``last.pt`` before anything is written."""
     out = Path(out_dir)
     with DirLock(out, "training run"):
-        return _run_training(cfg, out, budget, resume, device, on_update, allow_scenario_change)
+        return _run_training(
+            cfg, out, budget, resume, device, on_update, allow_scenario_change, snapshot_every
+        )
 
 
-def _run_training(cfg, out, budget, resume, device, on_update, allow_scenario_change):
+def _run_training(
+    cfg, out, budget, resume, device, on_update, allow_scenario_change, snapshot_every=None
+):
     net = build_network(load_scenario(cfg.env.scenario))
     start_update = start_step = 0
     last = out / "last.pt"
@@ -264,6 +269,7 @@ def _run_training(cfg, out, budget, resume, device, on_update, allow_scenario_ch
             evaluate=evaluate,
             logger=logger,
             allow_scenario_change=allow_scenario_change,
+            snapshot_every=snapshot_every,
         )
     finally:
         logger.close()
