@@ -43,6 +43,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from quietsky import noise
+from quietsky.energy import J_PER_KWH
 from quietsky.units import M_TO_FT, PAPER_M_TO_FT
 
 PAPER_GATE_SLACK_FT = 1e-3  # "z_ft > lowest layer" with the reference's 1000.000032 ft reading
@@ -76,6 +77,15 @@ class MetricsState:
     # traffic, per scheduled aircraft
     flight_time_s: np.ndarray  # [E, N] s take-off to goal, nan until done
     hold_time_s: np.ndarray  # [E, N] s scheduled departure to take-off, nan until airborne
+    # energy (quietsky.energy), per scheduled aircraft; the same in both protocols
+    energy_j: np.ndarray  # [E, N] J battery energy flown so far
+    energy_change_j: np.ndarray  # [E, N] J of it above level flight (climbs +, descents -)
+    altitude_changes: np.ndarray  # [E] int, level changes begun
+
+
+#: Metric fields added after 0.2: a checkpoint without them restores them empty (the energy of a
+#: run resumed from such a checkpoint counts from the resume).
+LATER_METRICS = ("energy_j", "energy_change_j", "altitude_changes")
 
 
 _DEFAULTS = {
@@ -96,6 +106,9 @@ _DEFAULTS = {
     "paper_alt_counts": 0,
     "flight_time_s": np.nan,
     "hold_time_s": np.nan,
+    "energy_j": 0.0,
+    "energy_change_j": 0.0,
+    "altitude_changes": 0,
 }
 
 
@@ -118,6 +131,9 @@ def allocate_metrics(E: int, A: int, Z: int, NL: int, N: int) -> MetricsState:
         "paper_alt_counts": (E, 1 + NL),
         "flight_time_s": (E, N),
         "hold_time_s": (E, N),
+        "energy_j": (E, N),
+        "energy_change_j": (E, N),
+        "altitude_changes": (E,),
     }
     return MetricsState(**{k: np.full(shapes[k], v) for k, v in _DEFAULTS.items()})
 
@@ -125,6 +141,12 @@ def allocate_metrics(E: int, A: int, Z: int, NL: int, N: int) -> MetricsState:
 def reset_metrics(ms: MetricsState, envs: np.ndarray) -> None:
     for k, v in _DEFAULTS.items():
         getattr(ms, k)[envs] = v
+
+
+def empty_metric_fields(ms: MetricsState, names) -> None:
+    """Set the fields ``names`` of every env to their start-of-episode values."""
+    for k in names:
+        getattr(ms, k)[...] = _DEFAULTS[k]
 
 
 def clear_slot_metrics(ms: MetricsState, e: np.ndarray, a: np.ndarray) -> None:
@@ -294,7 +316,9 @@ def episode_summary(ms: MetricsState, e: int, net, t_end_s: float, truncated: bo
     counts = np.maximum(ms.paper_alt_counts[e] - 1, 0)
     # traffic
     ft = ms.flight_time_s[e]
-    ft = ft[np.isfinite(ft)]
+    done = np.isfinite(ft)
+    ft = ft[done]
+    energy_j = float(ms.energy_j[e].sum())
     hold = ms.hold_time_s[e]
     hold = hold[np.isfinite(hold)]
     n_done = int(ft.size)
@@ -327,6 +351,13 @@ def episode_summary(ms: MetricsState, e: int, net, t_end_s: float, truncated: bo
         ),
         "paper_zones_with_values": int((cnt > 0).sum()),
         "paper_top_layer_fraction": float(counts[-1] / counts.sum()) if counts.sum() else 0.0,
+        # energy (both protocols)
+        "energy_kwh": energy_j / J_PER_KWH,
+        "energy_per_flight_kwh": (
+            float(ms.energy_j[e][done].sum() / n_done / J_PER_KWH) if n_done else float("nan")
+        ),
+        "energy_altitude_share": float(ms.energy_change_j[e].sum() / energy_j) if energy_j else 0.0,
+        "altitude_changes": int(ms.altitude_changes[e]),
     }
     layers_ft = net.scenario.layers_ft
     for i in range(nl):

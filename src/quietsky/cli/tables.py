@@ -67,6 +67,15 @@ def print_summary(title: str, summary: dict, layers_ft, truncated: int = 0, limi
         (f"  share at {z:g} ft", f"clean_alt_frac_{z:g}ft", f"paper_alt_frac_{z:g}ft", ".3f")
         for z in layers_ft
     ]
+    # energy does not depend on the protocol: both columns show the same value
+    rows += [
+        (name, key, key, fmt)
+        for name, key, fmt in (
+            ("energy per flight, kWh", "energy_per_flight_kwh", ".2f"),
+            ("  share on altitude changes", "energy_altitude_share", ".3f"),
+            ("altitude changes / episode", "altitude_changes", ".1f"),
+        )
+    ]
     table = [("metric (mean ± 95% CI)", "clean", "paper")]
     table += [(name, cell(c, f), cell(p, f) if p else "-") for name, c, p, f in rows]
     w0 = max(len(r[0]) for r in table)

@@ -84,6 +84,7 @@ from quietsky.env.observation import (
 )
 from quietsky.env.reward import REWARD_VARIANTS, SEPARATION_TERMS, Reward, RewardTerms
 from quietsky.errors import ConfigError, UnknownArgumentError
+from quietsky.metrics import LATER_METRICS, empty_metric_fields
 from quietsky.network import build_network
 from quietsky.noise import npd_curve
 from quietsky.scenario import load_scenario
@@ -370,7 +371,10 @@ class VectorEnv:
                     f"state.{f.name} has shape {v.shape}, this env {cur.shape} (envs x aircraft "
                     "slots): the scenario or the number of envs differs"
                 )
+        later = [k for k in LATER_METRICS if f"metrics.{k}" not in state]
         for f in fields(self.sim.metrics):
+            if f.name in later:
+                continue
             cur, v = getattr(self.sim.metrics, f.name), np.asarray(state[f"metrics.{f.name}"])
             if v.shape != cur.shape:
                 raise ValueError(
@@ -383,7 +387,9 @@ class VectorEnv:
                 self.sim.state, f.name, int(v.reshape(())) if f.name == "cand_age" else v.copy()
             )
         for f in fields(self.sim.metrics):
-            setattr(self.sim.metrics, f.name, np.asarray(state[f"metrics.{f.name}"]).copy())
+            if f.name not in later:
+                setattr(self.sim.metrics, f.name, np.asarray(state[f"metrics.{f.name}"]).copy())
+        empty_metric_fields(self.sim.metrics, later)
         self.sim.state_replaced()
         self.episode = np.asarray(state["episode"]).copy()
         self._next_episode = int(state["next_episode"])

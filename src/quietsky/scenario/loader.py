@@ -11,7 +11,9 @@ File layout (``format = "quietsky-scenario/1"``)::
                   vertical_accel_mps2 (in (0, 50]),
                   level_capture_factor (optional, default 1.05),
                   horizontal_accel_mps2 (optional; default: at cruise speed from take-off),
-                  bank_deg (optional, default 25: bank angle of the turns at waypoints)
+                  bank_deg (optional, default 25: bank angle of the turns at waypoints),
+                  power_model (optional, default "nasa-quad-6pax-electric": the preset of
+                  quietsky.energy.POWER_PRESETS whose power and energy are reported)
     [separation]  los_distance_m, communication_distance_m, ground_hold_distance_m,
                   goal_distance_m (each optional, defaults 150 / 2500 / 225 / 500);
                   los, ground-hold and goal distances each less than communication_distance_m
@@ -76,6 +78,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from quietsky.energy import DEFAULT_POWER_MODEL, POWER_PRESETS
 from quietsky.errors import QuietskyError
 from quietsky.limits import MAX_AIRCRAFT, MAX_ALTITUDE_FT, MAX_ROWS, MAX_TIME_S
 from quietsky.scenario.model import (
@@ -137,6 +140,12 @@ def _in_range(lo: float, hi: float, what: str = "a number") -> Callable[[Any], s
     return check
 
 
+def _power_model(v: Any) -> str | None:
+    if v in POWER_PRESETS:
+        return None
+    return f"expected one of the power models {', '.join(POWER_PRESETS)}, got {v!r}"
+
+
 def _positive(v: Any) -> str | None:
     return None if v > 0 else f"expected a number > 0, got {v!r}"
 
@@ -195,6 +204,7 @@ _AIRCRAFT = {
     "level_capture_factor": _Field("num", required=False, default=1.05, check=_in_range(0, 10)),
     "horizontal_accel_mps2": _Field("num", required=False, check=_within(0, 50, "m/s^2")),
     "bank_deg": _Field("num", required=False, default=25.0, check=_within(0, 60, "deg")),
+    "power_model": _Field("str", required=False, default=DEFAULT_POWER_MODEL, check=_power_model),
 }
 _DIST = _in_range(0.0, 100_000.0, "a distance in metres")
 _SEPARATION = {
@@ -535,6 +545,7 @@ def parse_scenario_with_warnings(
             aircraft["level_capture_factor"],
             aircraft["horizontal_accel_mps2"],
             aircraft["bank_deg"],
+            aircraft["power_model"],
         ),
         separation=Separation(
             sep["los_distance_m"],

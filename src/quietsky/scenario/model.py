@@ -59,6 +59,7 @@ class Performance:
     level_capture_factor: float = 1.05  # snap to target once |remaining| <= factor * dt * vs_max
     horizontal_accel_mps2: float | None = None  # from rest at take-off; None = instantly at TAS
     bank_deg: float = 25.0  # bank angle of turns at waypoints (turn rate g tan(bank) / TAS)
+    power_model: str = "nasa-quad-6pax-electric"  # a preset of quietsky.energy.POWER_PRESETS
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,12 @@ class NPDCurve:
     a: float
     b: float
     c: float
+
+
+#: Keys added after the 0.2 scenario format, left out of :meth:`Scenario.content_hash` while they
+#: hold their default: a scenario that does not use them keeps the hash that runs, sweeps and
+#: shipped checkpoints recorded before the key existed.
+HASH_OMITS_DEFAULT = {("performance", "power_model"): "nasa-quad-6pax-electric"}
 
 
 @dataclass(frozen=True)
@@ -136,5 +143,8 @@ class Scenario:
         """SHA-256 of the canonical content (independent of file formatting and of ``source``)."""
         d = asdict(self)
         d.pop("source")
+        for (table, key), default in HASH_OMITS_DEFAULT.items():
+            if d[table].get(key) == default:  # a key added later: scenarios keep their hash
+                del d[table][key]
         blob = json.dumps(d, sort_keys=True, separators=(",", ":")).encode()
         return hashlib.sha256(blob).hexdigest()

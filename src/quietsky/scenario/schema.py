@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from quietsky.energy import POWER_PRESETS
 from quietsky.limits import (
     LINK_END_TOLERANCE_M,
     MAX_AIRCRAFT,
@@ -183,6 +184,8 @@ def _property(f: L._Field, path: tuple[str, ...]) -> dict[str, Any]:
         p["const"] = L.FORMAT_ID
     elif path == ("schedule", "rule"):
         p["enum"] = list(L.SCHEDULE_RULES)
+    elif path == ("aircraft", "power_model"):
+        p["enum"] = list(POWER_PRESETS)
     elif path == ("noise", "npd", "condition"):
         p["enum"] = _npd_conditions()
     return p

@@ -56,6 +56,8 @@ level_capture_factor = 1.05
 # leave it out to fly at cruise speed from take-off.
 horizontal_accel_mps2 = 3.5
 bank_deg = 25.0  # optional: bank angle of turns at waypoints, degrees, in @aircraft.bank_deg@
+# Optional: the rotorcraft power model whose energy is reported (quietsky.energy.POWER_PRESETS).
+power_model = "nasa-quad-6pax-electric"
 
 # ---------------------------------------------------------------------------------------------
 # Separation distances; every key is optional (the defaults are the values written here). The

@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from quietsky import metrics as M
+from quietsky.energy import POWER_PRESETS, step_energy_j
 from quietsky.errors import ConfigError
 from quietsky.network import Network
 from quietsky.noise import npd_curve
@@ -145,6 +146,7 @@ class Simulator:
         self.goal_m = sep.goal_distance_m
         self.d_los_m = sep.los_distance_m
         self.tan_bank = float(np.tan(np.radians(perf.bank_deg)))
+        self.power = POWER_PRESETS[perf.power_model]
         self.antic_factor = np.abs(np.tan(0.5 * np.maximum(net.leg_turn_rad, MIN_TURN_RAD)))
         self.dep_time_s = np.maximum(net.ac_dep_time_s, self.config.first_departure_s)
         T = self.config.decision_interval_s
@@ -224,6 +226,7 @@ class Simulator:
         self._apply_commands(a, act, hi)
 
         mo = self._move(act, hi)
+        self._energy(mo, hi)
         zone_iv = self._clean_exposure(mo, hi)
         near = self._near_pairs(mo)
         self._clean_los(mo, near)
@@ -345,12 +348,28 @@ class Simulator:
         self.state.t_s += self.config.decision_interval_s * live
         self.state.steps += live
 
+    def _energy(self, mo: StepMotion, hi: int) -> None:
+        """Battery energy of the step per aircraft (:func:`quietsky.energy.step_energy_j`), at
+        the mean of the start and end ground speeds (no wind: the airspeed) and the time each
+        slot flew (arrivals stop early)."""
+        e, a = np.nonzero(mo.act & (mo.k_last >= 0))
+        if e.size == 0:
+            return
+        st, ms = self.state, self.metrics
+        speed = 0.5 * (st.gs_mps[e, a] + mo.gs_mps[e, a])
+        flown = (mo.k_last[e, a] + 1) * mo.dt_s
+        total, change = step_energy_j(speed, mo.alt0_m[e, a], mo.alt_m[e, a], flown, self.power)
+        ac = st.ac[e, a]  # one slot per aircraft: (e, ac) pairs are unique
+        ms.energy_j[e, ac] += total
+        ms.energy_change_j[e, ac] += change
+
     def _apply_commands(self, a: np.ndarray, act: np.ndarray, hi: int) -> None:
         st = self.state
         level = act & (st.alt_m[:, :hi] == st.target_alt_m[:, :hi])
         layer = st.layer[:, :hi].astype(np.int64)
         new = np.minimum(np.maximum(layer + a.astype(np.int64) - 1, 0), self.net.num_layers - 1)
         moved = level & (new != layer)
+        self.metrics.altitude_changes += moved.sum(axis=1)
         st.layer[:, :hi] = np.where(level, new, layer)
         st.target_alt_m[:, :hi] = np.where(moved, self.net.layers_m[new], st.target_alt_m[:, :hi])
         st.last_action[:, :hi] = np.where(act, a, st.last_action[:, :hi])
