@@ -20,9 +20,7 @@ def crossing(crossing_path):
 
 
 def _rows(*pts, family="learned", protocol="clean"):
-    return [
-        {"update": u, "family": family, "protocol": protocol, "hypervolume": h} for u, h in pts
-    ]
+    return [{"update": u, "family": family, "protocol": protocol, "hypervolume": h} for u, h in pts]
 
 
 def test_plateau_is_the_first_update_within_tolerance_of_the_best():
