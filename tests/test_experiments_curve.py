@@ -59,13 +59,20 @@ def test_a_snapshot_is_the_best_policy_of_a_shorter_run(tmp_path, crossing):
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
 
-def test_the_curve_at_the_final_update_is_the_sweeps_front(tmp_path, crossing):
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory, crossing):
     cfg = SweepConfig(
         rhos=(0.0, 1.0), seeds=1, scenario=crossing, train_updates=10, eval_episodes=2,
         conditioned=True, conditioned_updates=20, snapshot_every=10,
         baselines=("always-climb", "hold-lowest"),
     )  # fmt: skip
-    run_sweep(cfg, tmp_path, backend="local", workers=1)
+    out = tmp_path_factory.mktemp("swept")
+    run_sweep(cfg, out, backend="local", workers=1)
+    return cfg, out
+
+
+def test_the_curve_at_the_final_update_is_the_sweeps_front(swept):
+    cfg, tmp_path = swept
     res = run_curve(tmp_path, episodes=2, workers=1)
     got = {(r["update"], r["family"], r["protocol"]): r for r in res["rows"]}
     assert set(got) == {
@@ -98,3 +105,15 @@ def test_a_sweep_without_snapshots_has_no_curve(tmp_path, crossing):
     (tmp_path / "sweep.json").write_text(json.dumps(cfg.to_dict()))
     with pytest.raises(SweepError, match="--snapshot-every"):
         run_curve(tmp_path, episodes=1)
+
+
+def test_the_front_study_reports_its_learning_curves(swept):
+    from quietsky.experiments.report import FRONT, FRONT_CURVE_UPDATES, reproduce
+
+    assert FRONT.snapshot_every and all(u % FRONT.snapshot_every == 0 for u in FRONT_CURVE_UPDATES)
+    assert max(FRONT_CURVE_UPDATES) == FRONT.conditioned_updates
+    cfg, out = swept
+    res = reproduce(out, config=cfg, workers=1, curve={"episodes": 1, "updates": (10, 20)})
+    text = res["report"].read_text()
+    assert "## Learning curves of the front" in text and "| 20 |" in text
+    assert "one ρ-conditioned policy per seed on [0, 1] with 20 updates" in text

@@ -287,11 +287,19 @@ def _studies(sub) -> None:
         help="evaluate the shipped policies on the study's episodes instead of training",
     )
     rp.add_argument(
+        "--front",
+        action="store_true",
+        help="the learned-front study: env preset rich-risk, rho 0-0.3, 3 seeds, per-rho and "
+        "rho-conditioned policies, learning curves of the hypervolume (~2 h on 2 cores)",
+    )
+    rp.add_argument(
         "--episodes",
         type=A.int_in(1, MAX_EPISODES),
         help="evaluation episodes per policy (default 100; 20 with --quick)",
     )
-    rp.add_argument("--out", help="study directory (default runs/reproduce[-quick|-pretrained])")
+    rp.add_argument(
+        "--out", help="study directory (default runs/reproduce[-quick|-pretrained|-front])"
+    )
     _backend_args(rp)
     rp.set_defaults(func=study.cmd_reproduce)
 

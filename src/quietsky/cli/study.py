@@ -122,15 +122,28 @@ def cmd_curve(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from quietsky.experiments.report import FULL, QUICK, pretrained_study, reproduce
+    from quietsky.experiments import report as R
     from quietsky.experiments.sweep import cells_of
 
-    if args.quick and args.pretrained:
-        raise A.CliError("--quick and --pretrained are two different studies; choose one")
-    cfg = pretrained_study(args.episodes) if args.pretrained else (QUICK if args.quick else FULL)
+    if sum((args.quick, args.pretrained, args.front)) > 1:
+        raise A.CliError("--quick, --pretrained and --front are different studies; choose one")
+    curve = None
+    if args.pretrained:
+        cfg = R.pretrained_study(args.episodes)
+    elif args.front:
+        cfg = R.FRONT
+        curve = {"episodes": R.FRONT_CURVE_EPISODES, "updates": R.FRONT_CURVE_UPDATES}
+    else:
+        cfg = R.QUICK if args.quick else R.FULL
     if args.episodes and not args.pretrained:
         cfg = dataclasses.replace(cfg, eval_episodes=args.episodes)
-    kind = "-pretrained" if args.pretrained else ("-quick" if args.quick else "")
+        if curve:
+            curve["episodes"] = min(curve["episodes"], args.episodes)
+    kind = next(
+        (k for k, on in (("-pretrained", args.pretrained), ("-quick", args.quick),
+                         ("-front", args.front)) if on),
+        "",
+    )  # fmt: skip
     out = A.out_dir(args.out or f"runs/reproduce{kind}")
     bar, cb = _progress_cb(len(cells_of(cfg)), args.quiet, "reproduce")
     command = (
@@ -139,9 +152,10 @@ def cmd_reproduce(args) -> int:
         else "quietsky reproduce"
         + (" --quick" if args.quick else "")
         + (" --pretrained" if args.pretrained else "")
+        + (" --front" if args.front else "")
     )
     try:
-        res = reproduce(
+        res = R.reproduce(
             out,
             config=cfg,
             backend=args.backend,
@@ -150,6 +164,7 @@ def cmd_reproduce(args) -> int:
             on_done=cb,
             command=command,
             allow_scenario_change=args.allow_scenario_change,
+            curve=curve,
         )
     finally:
         bar.close()

@@ -236,6 +236,33 @@ def run_curve(
     return {"rows": rows, "figures": figures, "plateaus": plateaus}
 
 
+def curve_markdown(res: dict) -> str:
+    """The report's learning-curve section: hypervolume per update count and the plateaus."""
+    rows = res["rows"]
+    cols = [(f, p) for f in FAMILIES for p in PROTOCOLS if (f, p) in res["plateaus"]]
+    hv = {(r["update"], r["family"], r["protocol"]): r["hypervolume"] for r in rows}
+    base = {r["protocol"]: r["hv_baselines"] for r in rows}
+    lines = [
+        f"Hypervolume of each family's front after N PPO updates per policy (snapshots of "
+        f"best.pt, {rows[0]['episodes']} of the evaluation episodes; the baselines' front on "
+        f"the same episodes: "
+        + ", ".join(f"{base[p]:.3f} {p}" for p in PROTOCOLS if p in base)
+        + ").",
+        "",
+        "| updates | " + " | ".join(f"{f} {p}" for f, p in cols) + " |",
+        "|---:|" + "---:|" * len(cols),
+    ]
+    for u in sorted({r["update"] for r in rows}):
+        vals = [hv.get((u, f, p)) for f, p in cols]
+        lines.append(f"| {u} | " + " | ".join("" if v is None else f"{v:.3f}" for v in vals) + " |")
+    lines += [""] + [
+        f"* {f} {p}: within 2 % of its best hypervolume from update {u}"
+        for (f, p), u in res["plateaus"].items()
+    ]
+    lines += ["", "![learning curves of the front](curve.png)"]
+    return "\n".join(lines)
+
+
 def plot_curve(rows: Sequence[dict], out: Path, title: str) -> list[Path]:
     from quietsky.experiments.figures import _plt, _save
 
@@ -268,6 +295,7 @@ def plot_curve(rows: Sequence[dict], out: Path, title: str) -> list[Path]:
 
 __all__ = [
     "FAMILIES",
+    "curve_markdown",
     "curve_rows",
     "curve_tasks",
     "evaluate_snapshot",

@@ -27,6 +27,23 @@ FULL = SweepConfig(
     rhos=tuple(round(0.1 * k, 10) for k in range(11)), seeds=3, train_updates=250, eval_episodes=100
 )
 
+#: The study of the learned front (issue 14): the rich observations and the risk separation
+#: term, ρ where the trade-off lives, 3 seeds; one ρ-conditioned policy per seed with twice the
+#: updates of a per-ρ cell; snapshots every 20 updates for the learning curves, evaluated on 10
+#: of the 100 episodes at FRONT_CURVE_UPDATES.
+FRONT = SweepConfig(
+    rhos=(0.0, 0.05, 0.1, 0.15, 0.2, 0.3),
+    seeds=3,
+    env_preset="rich-risk",
+    train_updates=120,
+    eval_episodes=100,
+    conditioned=True,
+    conditioned_updates=240,
+    snapshot_every=20,
+)
+FRONT_CURVE_EPISODES = 10
+FRONT_CURVE_UPDATES = (20, 40, 60, 80, 120, 160, 240)
+
 
 def pretrained_study(episodes: int | None = None) -> SweepConfig:
     """The shipped policies' own sweep (same ρ, env, evaluation seeds), evaluation only.
@@ -171,8 +188,10 @@ def write_report(
     wall_s: float,
     command: str,
     checks: list[Check] | None = None,
+    curve: dict | None = None,
 ) -> Path:
-    """Write ``out/report.md``; ``checks`` are :func:`trend_checks` of ``res`` if given."""
+    """Write ``out/report.md``; ``checks`` are :func:`trend_checks` of ``res`` if given;
+    ``curve``: a :func:`quietsky.experiments.curve.run_curve` result for its section."""
     cfg = res.config
     checks = trend_checks(res) if checks is None else checks
     greedy = trend_checks(res, policy="learned-greedy")
@@ -193,6 +212,17 @@ def write_report(
         if greedy
         else ""
     )
+    curve_md = ""
+    if curve is not None:
+        from quietsky.experiments.curve import curve_markdown
+
+        curve_md = f"\n## Learning curves of the front\n\n{curve_markdown(curve)}\n"
+    conditioned = (
+        f"; one ρ-conditioned policy per seed on [{min(cfg['rhos']):g}, {max(cfg['rhos']):g}] "
+        f"with {cfg.get('conditioned_updates') or cfg['train_updates']} updates"
+        if cfg.get("conditioned")
+        else ""
+    )
     text = f"""# quietsky study report
 
 * command: `{command}`
@@ -200,8 +230,8 @@ def write_report(
 * policies: {source}
 * scenario `{cfg["scenario"]}`; ρ = {", ".join(f"{r:g}" for r in cfg["rhos"])};
   {cfg["seeds"]} seed(s); preset `{cfg["preset"]}` (env preset `{cfg["env_preset"]}`);
-  {cfg["train_updates"]} PPO updates per (ρ, seed); {cfg["eval_episodes"]} evaluation episodes
-  per policy on seeds from {cfg["eval_seed"]}
+  {cfg["train_updates"]} PPO updates per (ρ, seed){conditioned};
+  {cfg["eval_episodes"]} evaluation episodes per policy on seeds from {cfg["eval_seed"]}
 * wall time of this invocation: {wall_s / 60:.1f} min (a resumed run counts only its own part)
 
 ## Trade-off checks (learned, sampled)
@@ -211,7 +241,7 @@ def write_report(
 ## Trade-off fronts
 
 {fronts_section(res)}
-
+{curve_md}
 ## Summary (mean ± 95 % CI over seeds × episodes)
 
 {summary_table(res)}
@@ -235,9 +265,11 @@ def reproduce(
     config: SweepConfig | None = None,
     command: str = "quietsky reproduce",
     allow_scenario_change: bool = False,
+    curve: dict | None = None,
 ) -> dict:
     """Sweep, figures and report (the directory locked throughout); returns paths and the
-    checks."""
+    checks. ``curve`` (``episodes``, ``updates``): also the learning curves of a sweep with
+    snapshots (:func:`quietsky.experiments.curve.run_curve`), in the report."""
     cfg = config or (QUICK if quick else FULL)
     out = Path(out_dir)
     t0 = time.perf_counter()
@@ -253,7 +285,12 @@ def reproduce(
         )
         res = SweepResults.load(out)
         figures = plot_all(res, out / "figures")
+        curve_res = None
+        if curve is not None:
+            from quietsky.experiments.curve import run_curve
+
+            curve_res = run_curve(out, workers=workers, **curve)
         wall = time.perf_counter() - t0
         checks = trend_checks(res)
-        report = write_report(res, out, figures, wall, command, checks)
+        report = write_report(res, out, figures, wall, command, checks, curve_res)
     return {"report": report, "figures": figures, "checks": checks, "wall_s": wall}
