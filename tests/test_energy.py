@@ -182,3 +182,69 @@ def test_the_scenario_names_its_power_model(tmp_path, crossing_path):
     assert (
         load_scenario(str(named)).content_hash() == load_scenario(str(crossing_path)).content_hash()
     )
+
+
+# -- the energy reward term (issue 18 item 3) ------------------------------------------------------
+
+
+def _episode_terms(crossing_path, action, **env):
+    from quietsky.env.vector import EnvConfig, VectorEnv
+
+    v = VectorEnv(EnvConfig(scenario=str(crossing_path), **env), 1)
+    v.reset(seed=0)
+    totals, out = [], {"noise": [], "sep": [], "energy": [], "acted": []}
+    for _ in range(60):
+        _, rew, _, _, info = v.step(np.full((1, v.max_aircraft), action))
+        totals.append(rew.copy())
+        out["noise"].append(info["reward_noise"].copy())
+        out["sep"].append(info["reward_separation"].copy())
+        out["energy"].append(info["reward_energy"].copy())
+        out["acted"].append(info["acted"].copy())
+    return np.array(totals), {k: np.array(x) for k, x in out.items()}, v
+
+
+def test_zero_energy_weight_is_the_two_weight_reward_bit_for_bit(crossing_path):
+    a, ta, _ = _episode_terms(crossing_path, 2, rho=0.3)
+    b, tb, _ = _episode_terms(crossing_path, 2, rho=0.3, energy_weight=0.0)
+    assert a.tobytes() == b.tobytes()
+    assert (ta["energy"] > 0).any()  # the term is measured, just not weighted
+
+
+def test_the_power_term_on_the_simplex(crossing_path):
+    rho, we = 0.3, 0.2
+    total, t, v = _episode_terms(crossing_path, 2, rho=rho, energy_weight=we)
+    acted = t["acted"]
+    expect = np.where(
+        acted, -rho * t["noise"] - we * t["energy"] - (1 - rho - we) * t["sep"], 0.0
+    ).astype(np.float32)
+    np.testing.assert_array_equal(total, expect)
+    # a full-rate climb step reads about 1 (the scale is W vs_max T / eta), level flight 0
+    e = t["energy"][acted]
+    assert 0.9 < e.max() <= 1.0 + 1e-9 and (np.abs(e) < 1e-12).any()
+
+
+def test_the_per_climb_term_counts_climbs_begun(crossing_path):
+    total, t, v = _episode_terms(
+        crossing_path, 2, rho=0.3, energy_weight=0.05, energy_term="per-climb"
+    )
+    climbs = t["energy"].sum()
+    assert climbs == v.sim.metrics.altitude_changes.sum() > 0  # always-climb only climbs
+    expect = np.where(
+        t["acted"], -0.3 * t["noise"] - 0.05 * t["energy"] - 0.7 * t["sep"], 0.0
+    ).astype(np.float32)
+    np.testing.assert_array_equal(total, expect)
+
+
+@pytest.mark.parametrize(
+    "env, match",
+    [({"rho": 0.9, "energy_weight": 0.2}, "<= 1"), ({"energy_weight": -0.1}, "energy_weight"),
+     ({"energy_term": "per-climb", "energy_weight": 0.3}, "0.05"),
+     ({"energy_term": "watts"}, "energy_term"), ({"reward": "paper", "energy_weight": 0.1}, "paper"),
+     ({"rho_input": True, "rho_range": (0.0, 0.9), "energy_weight": 0.2}, "<= 1")],
+)  # fmt: skip
+def test_energy_weights_off_the_simplex_are_refused(env, match):
+    from quietsky.env.vector import EnvConfig
+    from quietsky.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=match):
+        EnvConfig(**env)

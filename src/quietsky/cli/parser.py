@@ -162,7 +162,20 @@ def _train(sub) -> None:
     tr.add_argument(
         "--env-preset",
         default="default",
-        help="env preset: default (corrected MDP) or paper (the reference's)",
+        help="env preset: default (corrected MDP), paper (the reference's), rich, risk, rich-risk",
+    )
+    tr.add_argument(
+        "--energy-weight",
+        type=A.float_in(0.0, 1.0, lo_open=False),
+        default=0.0,
+        help="weight of the energy reward term (default 0; rho + weight <= 1, the rest is "
+        "separation; 0.05 with --energy-term per-climb)",
+    )
+    tr.add_argument(
+        "--energy-term",
+        choices=["power", "per-climb"],
+        default="power",
+        help="power: battery energy above level flight; per-climb: a fixed 0.05 per climb",
     )
     tr.add_argument("--scenario", default="south-austin")
     tr.add_argument("--seed", type=A.seed, default=0)

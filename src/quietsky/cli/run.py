@@ -92,6 +92,8 @@ def cmd_train(args) -> int:
         args.minutes = 5.0
     conditioned = isinstance(args.rho, tuple)
     extra = {"rho_input": True, "rho_range": args.rho} if conditioned else {}
+    if args.energy_weight:
+        extra.update(energy_weight=args.energy_weight, energy_term=args.energy_term)
     rho = 0.5 * (args.rho[0] + args.rho[1]) if conditioned else args.rho
     cfg = make_train_config(
         rho, args.preset, args.seed, args.env_preset, args.threads, scenario=args.scenario, **extra
@@ -105,7 +107,8 @@ def cmd_train(args) -> int:
     budget = Budget(updates=args.updates, env_steps=args.steps, minutes=args.minutes)
     check_device(args.device)
     load_scenario(args.scenario)  # a bad scenario fails before the run directory exists
-    out = Path(args.out or f"runs/rho{rho_name}-{args.preset}-seed{args.seed}")
+    energy = f"-energy{rho_text(args.energy_weight)}" if args.energy_weight else ""
+    out = Path(args.out or f"runs/rho{rho_name}{energy}-{args.preset}-seed{args.seed}")
     if (out / "last.pt").exists() and not args.resume:
         raise A.CliError(
             f"{out} already holds a run (last.pt); pass --resume to continue it or "

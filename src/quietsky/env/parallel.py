@@ -17,10 +17,11 @@ reset with the same seed (PettingZoo's seed test samples them). ``reset()`` with
 leaves the spaces' generators as they are.
 
 ``step`` returns, for every agent that acted, its reward, termination, truncation, info
-(``reward_noise``, ``reward_separation``, ``n_same``) and observation (its final one if it
-finished), and for every agent that took off during the step its first observation with reward
-0 and both flags False. Stretches with no aircraft airborne (before a later departure) are
-simulated inside the call, so ``agents`` is empty only when the episode is over.
+(``reward_noise``, ``reward_separation``, ``reward_energy``, ``n_same``) and observation (its
+final one if it finished), and for every agent that took off during the step its first
+observation with reward 0 and both flags False. Stretches with no aircraft airborne (before a
+later departure) are simulated inside the call, so ``agents`` is empty only when the episode is
+over.
 ``infos`` of the step that ends an episode carry ``"__episode__"``: both metric protocols.
 """
 
@@ -119,6 +120,7 @@ class QuietskyParallelEnv(ParallelEnv):
             info[agent] = {
                 "reward_noise": float(infos["reward_noise"][0, s]),
                 "reward_separation": float(infos["reward_separation"][0, s]),
+                "reward_energy": float(infos["reward_energy"][0, s]),
                 "n_same": int(infos["n_same"][0, s]),
             }
         if infos["episodes"]:

@@ -29,6 +29,22 @@
 (:func:`conflict_counts`): the aircraft within the communication distance and the vertical
 threshold whose straight-line predicted closest approach within 60 s is below the LOS distance.
 
+``energy_weight = w_E > 0`` (default reward only) adds an energy term with its own weight, the
+three weights on the simplex::
+
+    r = - rho * R_noise - w_E * R_energy - (1 - rho - w_E) * min(lambda * n_same, 1)
+
+* ``energy_term = "power"``: ``R_energy`` = the step's battery energy above level flight
+  (:func:`quietsky.energy.step_energy_j`: climbs cost, descents save down to the floor) over the
+  energy of a climb step at the maximum vertical speed, ``W vs_max T / eta`` (so a full-rate
+  climb step reads 1, a level step 0);
+* ``energy_term = "per-climb"``: ``R_energy`` = 1 for each climb begun in the step, with
+  ``PER_CLIMB_PENALTY`` = 0.05 as its weight (the fixed penalty per climb of the authors'
+  follow-up work): ``r = - rho R_noise - 0.05 x climbs - (1 - rho) R_sep``; ``energy_weight`` is
+  then the flag that switches it on and must be 0.05.
+
+With ``w_E = 0`` the reward is the two-weight one above, bit for bit.
+
 Rewards are given to the aircraft that acted in the step, computed after it.
 """
 
@@ -46,6 +62,8 @@ from quietsky.units import M_TO_FT, PAPER_M_TO_FT
 
 REWARD_VARIANTS = ("default", "paper")
 SEPARATION_TERMS = ("count", "risk")
+ENERGY_TERMS = ("power", "per-climb")
+PER_CLIMB_PENALTY = 0.05  # the fixed penalty per climb of energy_term "per-climb"
 RISK_LOOKAHEAD_S = 60.0  # the risk term's horizon: predicted closest approach within it
 
 
@@ -55,6 +73,30 @@ class RewardTerms:
     separation: np.ndarray  # [E, A] min(lambda * n_same, 1)
     n_same: np.ndarray  # [E, A] int
     total: np.ndarray  # [E, A] float32 reward
+    energy: np.ndarray | None = None  # [E, A] R_energy (0 where the aircraft did not act)
+
+
+def check_energy_weights(rho: float, energy_weight: float, energy_term: str) -> None:
+    """The weights (rho, w_E, 1 - rho - w_E) must lie on the simplex (per-climb: w_E = 0.05,
+    its fixed penalty, or 0)."""
+    if energy_term not in ENERGY_TERMS:
+        raise ConfigError(
+            f"energy_term must be one of {', '.join(ENERGY_TERMS)}, got {energy_term!r}"
+        )
+    w = energy_weight
+    if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0.0 <= w <= 1.0:
+        raise ConfigError(f"energy_weight must be a number in [0, 1], got {w!r}")
+    if energy_term == "per-climb":
+        if w not in (0.0, PER_CLIMB_PENALTY):
+            raise ConfigError(
+                f"energy_term 'per-climb' is a fixed penalty of {PER_CLIMB_PENALTY} per climb: "
+                f"energy_weight must be {PER_CLIMB_PENALTY} (on) or 0 (off), got {w!r}"
+            )
+    elif rho + w > 1.0 + 1e-12:
+        raise ConfigError(
+            f"rho + energy_weight must be <= 1 (the separation weight is 1 - rho - energy_weight)"
+            f", got {rho:g} + {w:g}"
+        )
 
 
 def default_vertical_threshold_m(net) -> float:
@@ -140,9 +182,22 @@ class Reward:
         lam: float = 0.1,
         vertical_threshold_m: float | None = None,
         separation: str = "count",
+        energy_weight: float = 0.0,
+        energy_term: str = "power",
     ) -> None:
         if variant == "paper" and separation != "count":
             raise ConfigError("the paper reward has the reference's count term only")
+        if variant == "paper" and energy_weight:
+            raise ConfigError("the paper reward has no energy term")
+        check_energy_weights(rho, energy_weight, energy_term)
+        self.energy_weight, self.energy_term = float(energy_weight), energy_term
+        perf = net.scenario.performance
+        from quietsky.energy import POWER_PRESETS
+
+        power = POWER_PRESETS[perf.power_model]
+        self.energy_scale_j = (
+            power.weight_n * perf.max_vertical_speed_mps * 4.0 / power.efficiency
+        )  # a full-rate climb over one 4 s decision step
         self.separation = separation
         self.rho, self.curve, self.variant = rho, curve, variant
         self.lam = lam
@@ -175,5 +230,27 @@ class Reward:
         r_sep[:, :hi] = np.where(acted, np.minimum(self.lam * n_same[:, :hi], 1.0), 0.0)
         total = np.zeros((E, A), dtype=np.float32)
         w = self.rho if rho is None else np.asarray(rho, dtype=np.float64)[:, None]
-        total[:, :hi] = np.where(acted, -w * r_noise[:, :hi] - (1.0 - w) * r_sep[:, :hi], 0.0)
-        return RewardTerms(r_noise, r_sep, n_same, total)
+        r_energy = np.zeros((E, A))
+        if self.energy_term == "per-climb":
+            r_energy[:, :hi] = np.where(acted, sim.began_climb[:, :hi], 0.0)
+        else:
+            r_energy[:, :hi] = np.where(
+                acted, sim.step_energy_change_j[:, :hi] / self.energy_scale_j, 0.0
+            )
+        if self.energy_weight == 0.0:  # the two-weight reward, bit for bit
+            total[:, :hi] = np.where(acted, -w * r_noise[:, :hi] - (1.0 - w) * r_sep[:, :hi], 0.0)
+        elif self.energy_term == "per-climb":
+            total[:, :hi] = np.where(
+                acted,
+                -w * r_noise[:, :hi] - PER_CLIMB_PENALTY * r_energy[:, :hi]
+                - (1.0 - w) * r_sep[:, :hi],
+                0.0,
+            )  # fmt: skip
+        else:
+            we = self.energy_weight
+            total[:, :hi] = np.where(
+                acted,
+                -w * r_noise[:, :hi] - we * r_energy[:, :hi] - (1.0 - w - we) * r_sep[:, :hi],
+                0.0,
+            )
+        return RewardTerms(r_noise, r_sep, n_same, total, r_energy)

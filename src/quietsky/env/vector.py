@@ -82,7 +82,13 @@ from quietsky.env.observation import (
     build_observation,
     pair_table,
 )
-from quietsky.env.reward import REWARD_VARIANTS, SEPARATION_TERMS, Reward, RewardTerms
+from quietsky.env.reward import (
+    REWARD_VARIANTS,
+    SEPARATION_TERMS,
+    Reward,
+    RewardTerms,
+    check_energy_weights,
+)
 from quietsky.errors import ConfigError, UnknownArgumentError
 from quietsky.metrics import LATER_METRICS, empty_metric_fields
 from quietsky.network import build_network
@@ -119,6 +125,9 @@ class EnvConfig:
     # draws its rho uniformly from [lo, hi] at every episode start (training), else uses rho
     rho_input: bool = False
     rho_range: tuple[float, float] | None = None
+    # energy (reward.py): the weight of the energy term (0: the two-weight reward) and its kind
+    energy_weight: float = 0.0
+    energy_term: str = "power"  # "power" (battery energy above level flight) | "per-climb"
 
     def __post_init__(self) -> None:
         rho = self.rho
@@ -158,6 +167,10 @@ class EnvConfig:
                 "separation_term 'risk' needs reward 'default' (the paper reward is the "
                 "reference's count term)"
             )
+        if self.reward == "paper" and self.energy_weight:
+            raise ConfigError("energy_weight needs reward 'default' (the paper reward has none)")
+        hi_rho = self.rho_range[1] if self.rho_range is not None else rho
+        check_energy_weights(hi_rho, self.energy_weight, self.energy_term)
         if self.vertical_threshold_m is not None and not self.vertical_threshold_m > 0:
             raise ConfigError(
                 f"vertical_threshold_m must be > 0, got {self.vertical_threshold_m!r}"
@@ -250,6 +263,8 @@ class VectorEnv:
             c.lambda_sep,
             c.vertical_threshold_m,
             separation=c.separation_term,
+            energy_weight=c.energy_weight,
+            energy_term=c.energy_term,
         )
         self.episode = np.zeros(num_envs, dtype=np.int64)
         self._next_episode = num_envs
@@ -304,6 +319,7 @@ class VectorEnv:
             "acted": st.acted.copy(),
             "reward_noise": terms.noise,
             "reward_separation": terms.separation,
+            "reward_energy": terms.energy,
             "n_same": terms.n_same,
             "episodes": [],
         }

@@ -88,7 +88,7 @@ def _run(env, net, policy, episodes, seed, on_episode, todo) -> list[EpisodeReco
     seeds = episode_seeds(seed, episodes)
     running = np.array(todo[:E])  # episode index per env, -1 when idle
     policy.reset(np.ones(E, dtype=bool), [seeds[k] for k in running])
-    totals = np.zeros((E, 3))  # reward, noise term, separation term, summed over agents
+    totals = np.zeros((E, 4))  # reward, noise, separation and energy terms, summed over agents
     counts = np.zeros(E)
     queue = list(todo[E:])
     done: dict[int, EpisodeRecord] = {}
@@ -98,6 +98,7 @@ def _run(env, net, policy, episodes, seed, on_episode, todo) -> list[EpisodeReco
         totals[:, 0] += rew.sum(axis=1)
         totals[:, 1] += np.where(acted, info["reward_noise"], 0.0).sum(axis=1)
         totals[:, 2] += np.where(acted, info["reward_separation"], 0.0).sum(axis=1)
+        totals[:, 3] += np.where(acted, info["reward_energy"], 0.0).sum(axis=1)
         counts += acted.sum(axis=1)
         if not info["episodes"]:
             continue
@@ -115,6 +116,8 @@ def _run(env, net, policy, episodes, seed, on_episode, todo) -> list[EpisodeReco
                 # return per aircraft for any rho: -(rho * noise + (1 - rho) * separation)
                 "noise_term_per_aircraft": float(totals[e, 1] / n_ac),
                 "separation_term_per_aircraft": float(totals[e, 2] / n_ac),
+                "mean_energy_term": float(totals[e, 3] / max(counts[e], 1)),
+                "energy_term_per_aircraft": float(totals[e, 3] / n_ac),
             }
             rec = EpisodeRecord(k, seeds[k], scalars, ep["zones"], ep.get("aircraft"))
             done[k] = rec

@@ -147,6 +147,10 @@ class Simulator:
         self.d_los_m = sep.los_distance_m
         self.tan_bank = float(np.tan(np.radians(perf.bank_deg)))
         self.power = POWER_PRESETS[perf.power_model]
+        # the last step's battery energy above level flight and climbs begun, per slot (read by
+        # the reward right after the step; not part of the saved state)
+        self.step_energy_change_j = np.zeros((num_envs, self.max_aircraft))
+        self.began_climb = np.zeros((num_envs, self.max_aircraft), dtype=bool)
         self.antic_factor = np.abs(np.tan(0.5 * np.maximum(net.leg_turn_rad, MIN_TURN_RAD)))
         self.dep_time_s = np.maximum(net.ac_dep_time_s, self.config.first_departure_s)
         T = self.config.decision_interval_s
@@ -352,6 +356,7 @@ class Simulator:
         """Battery energy of the step per aircraft (:func:`quietsky.energy.step_energy_j`), at
         the mean of the start and end ground speeds (no wind: the airspeed) and the time each
         slot flew (arrivals stop early)."""
+        self.step_energy_change_j[:, :hi] = 0.0
         e, a = np.nonzero(mo.act & (mo.k_last >= 0))
         if e.size == 0:
             return
@@ -362,6 +367,7 @@ class Simulator:
         ac = st.ac[e, a]  # one slot per aircraft: (e, ac) pairs are unique
         ms.energy_j[e, ac] += total
         ms.energy_change_j[e, ac] += change
+        self.step_energy_change_j[e, a] = change
 
     def _apply_commands(self, a: np.ndarray, act: np.ndarray, hi: int) -> None:
         st = self.state
@@ -370,6 +376,7 @@ class Simulator:
         new = np.minimum(np.maximum(layer + a.astype(np.int64) - 1, 0), self.net.num_layers - 1)
         moved = level & (new != layer)
         self.metrics.altitude_changes += moved.sum(axis=1)
+        self.began_climb[:, :hi] = moved & (new > layer)
         st.layer[:, :hi] = np.where(level, new, layer)
         st.target_alt_m[:, :hi] = np.where(moved, self.net.layers_m[new], st.target_alt_m[:, :hi])
         st.last_action[:, :hi] = np.where(act, a, st.last_action[:, :hi])
