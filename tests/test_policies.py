@@ -82,3 +82,32 @@ def test_climb_avoid_steps_aside(sa_net, obs):
     can = obs.action_mask[..., 2] & obs.active
     assert (b[can] == 2).all()
     assert (a[can] != 2).any()  # traffic makes it hold or step aside somewhere
+
+
+def test_climb_if_worth_it_weighs_the_remaining_route(sa_net, obs):
+    """Without an energy weight every climb is worth it (always-climb where climbing is
+    possible); with one, only aircraft with enough route left climb, and the shorter the route
+    left the likelier they hold."""
+    free = make_policy("climb-if-worth-it:rho=0.3,energy=0", sa_net)
+    can = obs.action_mask[..., 2] & obs.active
+    a = free.act(obs)
+    assert (a[can] == 2).all() and (a[obs.active & ~can] == 1).all()
+    costly = make_policy("climb-if-worth-it:rho=0.1,energy=0.5", sa_net)
+    b = costly.act(obs)
+    climb, hold = can & (b == 2), can & (b == 1)
+    assert climb.any() and hold.any()
+    # at one layer, every climbing aircraft has more route left than every holding one
+    for layer in np.unique(obs.layer[can]):
+        c, h = climb & (obs.layer == layer), hold & (obs.layer == layer)
+        if c.any() and h.any():
+            assert obs.remaining_m[c].min() > obs.remaining_m[h].max()
+    assert (make_policy("climb-if-worth-it:rho=0,energy=1", sa_net).act(obs)[obs.active] == 1).all()
+
+
+@pytest.mark.parametrize(
+    "name", ["climb-if-worth-it:rho=0.9,energy=0.2", "climb-if-worth-it:speed=3",
+             "climb-if-worth-it:rho"],
+)  # fmt: skip
+def test_climb_if_worth_it_checks_its_weights(sa_net, name):
+    with pytest.raises(ValueError, match="rho|climb-if-worth-it"):
+        make_policy(name, sa_net)

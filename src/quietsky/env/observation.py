@@ -152,6 +152,7 @@ class Observation:
     layer_span_ft: float  # normalisation constant of the relative altitude
     layer_spacing_ft: float  # smallest gap between layers
     num_layers: int
+    remaining_m: np.ndarray | None = None  # [E, A] route left to the destination, m (0 inactive)
 
 
 @dataclass(frozen=True)
@@ -337,6 +338,7 @@ def build_observation(
         layer_span_ft=span_ft,
         layer_spacing_ft=float(np.diff(layers).min()) if layers.size > 1 else 1.0,
         num_layers=net.num_layers,
+        remaining_m=np.where(active, net.route_length_m[st.route] - st.s_m, 0.0),
     )
 
 

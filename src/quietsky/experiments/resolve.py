@@ -50,6 +50,12 @@ def resolve_run(
         env_config = EnvConfig().with_(**changes)
         net = build_network(load_scenario(env_config.scenario))
         return ResolvedRun(make_policy(name, net), env_config, net, name, False)
+    if name.split(":")[0] == "climb-if-worth-it":  # a rule with weights: the env reports them
+        net = build_network(load_scenario(changes.get("scenario", EnvConfig().scenario)))
+        policy = make_policy(name, net)
+        weights = {"rho": policy.rho, "energy_weight": policy.energy_weight}
+        env_config = EnvConfig().with_(**{**weights, **changes})
+        return ResolvedRun(policy, env_config, net, policy.name, False)
     path = name
     if name.startswith("pretrained:"):
         from quietsky.pretrained import resolve
@@ -57,8 +63,8 @@ def resolve_run(
         path = str(resolve(name))
     if not path.endswith(".pt"):
         raise ConfigError(
-            f"unknown policy {name!r}; expected a checkpoint path (.pt), pretrained:rho=R or "
-            f"one of {', '.join(BASELINES)}"
+            f"unknown policy {name!r}; expected a checkpoint path (.pt), pretrained:rho=R, "
+            f"climb-if-worth-it[:rho=R,energy=W] or one of {', '.join(BASELINES)}"
         )
     from quietsky.agent.device import check_device
     from quietsky.agent.policy import load_policy

@@ -10,6 +10,7 @@ from quietsky.policies.baselines import (
     RandomPolicy,
     always_climb,
     hold_lowest,
+    parse_climb_if_worth_it,
 )
 
 BASELINES = ("hold-lowest", "always-climb", "random", "layer-by-route", "climb-avoid")
@@ -40,4 +41,9 @@ def make_policy(
         return LayerByRoute(net)
     if name == "climb-avoid":
         return ClimbAvoid(comm_distance_m=net.scenario.separation.communication_distance_m)
-    raise ConfigError(f"unknown policy {name!r}; expected one of {', '.join(BASELINES)}")
+    if name.split(":")[0] == "climb-if-worth-it":
+        return parse_climb_if_worth_it(name, net)
+    raise ConfigError(
+        f"unknown policy {name!r}; expected one of {', '.join(BASELINES)}, "
+        "climb-if-worth-it[:rho=R,energy=W], a checkpoint (.pt) or pretrained:rho=R"
+    )

@@ -21,6 +21,13 @@
     aircraft, but when an aircraft within ``radius_m`` (default: the communication distance)
     shares the current layer, step to the adjacent layer with fewer nearby aircraft (up on ties),
     or hold if neither has fewer.
+``climb-if-worth-it[:rho=R,energy=W]``
+    The noise-energy trade of the energy reward (``quietsky.env.reward``) as a rule: a level
+    aircraft climbs one layer when the noise term it would save over the rest of its route,
+    ``rho x (R_noise(l) - R_noise(l + 1)) x remaining time / 4 s``, exceeds the energy term the
+    climb costs, ``W x dh / (vs_max x 4 s)`` (the climb's battery energy above level flight over
+    a full-rate climb step's); it never descends. Separation is ignored. Defaults rho 0.3,
+    energy 0.1.
 """
 
 from __future__ import annotations
@@ -156,3 +163,61 @@ class ClimbAvoid:
         act = np.where(crowded & (best < same), side, HOLD)
         act = np.where(~crowded & can_up & (above == 0), CLIMB, act)
         return act
+
+
+class ClimbIfWorthIt:
+    """Climb while the remaining route makes the climb's noise saving worth its energy."""
+
+    needs_intruders = False
+
+    def __init__(self, net, rho: float = 0.3, energy_weight: float = 0.1) -> None:
+        from quietsky.env.reward import check_energy_weights, noise_term
+        from quietsky.noise import npd_curve
+        from quietsky.sim.atmosphere import cas_to_tas_mps
+        from quietsky.units import KT_TO_MPS
+
+        check_energy_weights(rho, energy_weight, "power")
+        self.rho, self.energy_weight = rho, energy_weight
+        self.name = f"climb-if-worth-it:rho={rho:g},energy={energy_weight:g}"
+        sc = net.scenario
+        perf = sc.performance
+        r = noise_term(net.layers_m, sc.layers_ft, npd_curve("L-centreline", sc.npd))
+        step_s = 4.0  # the decision interval the reward terms are per
+        self.saving_per_s = np.append(r[:-1] - r[1:], 0.0) / step_s  # [NL], 0 at the top
+        dh = np.diff(net.layers_m)
+        self.cost = np.append(  # [NL]; nothing is worth a climb from the top layer
+            energy_weight * dh / (perf.max_vertical_speed_mps * step_s), np.inf
+        )
+        self.tas_above_mps = np.append(
+            cas_to_tas_mps(perf.cruise_cas_kt * KT_TO_MPS, net.layers_m[1:]), 1.0
+        )
+
+    def reset(self, envs: np.ndarray, seeds: Sequence[int]) -> None:
+        pass
+
+    def act(self, obs: Observation) -> np.ndarray:
+        layer = obs.layer
+        remaining_s = obs.remaining_m / self.tas_above_mps[layer]
+        worth = self.rho * self.saving_per_s[layer] * remaining_s > self.cost[layer]
+        return np.where(worth & obs.action_mask[..., CLIMB], CLIMB, HOLD)
+
+
+def parse_climb_if_worth_it(name: str, net) -> ClimbIfWorthIt:
+    """``climb-if-worth-it`` or ``climb-if-worth-it:rho=0.3,energy=0.1``."""
+    from quietsky.errors import ConfigError
+
+    _, _, args = name.partition(":")
+    kw = {}
+    for part in filter(None, (a.strip() for a in args.split(","))):
+        key, eq, value = part.partition("=")
+        names = {"rho": "rho", "energy": "energy_weight"}
+        try:
+            if not eq or key not in names:
+                raise ValueError
+            kw[names[key]] = float(value)
+        except ValueError:
+            raise ConfigError(
+                f"policy {name!r}: expected climb-if-worth-it[:rho=R,energy=W], e.g. "
+                "climb-if-worth-it:rho=0.3,energy=0.1"
+            ) from None
+    return ClimbIfWorthIt(net, **kw)
