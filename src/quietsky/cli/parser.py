@@ -65,6 +65,21 @@ def _scenario(sub) -> None:
     new.add_argument("--out", help="file to write (default: NAME.toml in this directory)")
     new.add_argument("--force", action="store_true", help="overwrite an existing file")
     new.set_defaults(func=scenario.cmd_scenario_new)
+    gen = scs.add_parser(
+        "generate", help="write a synthetic city: population, vertiports, corridors, demand"
+    )
+    gen.add_argument("--vertiports", type=A.int_in(3, 500), default=10, help="(default 10)")
+    gen.add_argument(
+        "--traffic",
+        type=A.float_in(0.0, 1000.0),
+        default=1.0,
+        help="flights per hour as a multiple of South Austin's 255 (default 1)",
+    )
+    gen.add_argument("--seed", type=A.seed, default=0)
+    gen.add_argument("--name", help="the scenario's name (default city-n<N>-x<X>-s<S>)")
+    gen.add_argument("--out", required=True, help="file to write")
+    gen.add_argument("--force", action="store_true", help="overwrite an existing file")
+    gen.set_defaults(func=scenario.cmd_scenario_generate)
     sch = scs.add_parser("schema", help="print the JSON Schema of scenario files (for editors)")
     sch.add_argument("--out", help="write it to this file instead of printing it")
     sch.set_defaults(func=scenario.cmd_scenario_schema)

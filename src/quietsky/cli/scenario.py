@@ -59,6 +59,34 @@ def cmd_scenario_new(args) -> int:
     return 0
 
 
+def cmd_scenario_generate(args) -> int:
+    """``scenario generate``: a synthetic city (:mod:`quietsky.scenario.generate`), validated
+    before it is written, never over a file unless ``--force``."""
+    from pathlib import Path
+
+    from quietsky.cli.args import out_file
+    from quietsky.errors import ConfigError
+    from quietsky.io import atomic_write_text
+    from quietsky.scenario import parse_scenario
+    from quietsky.scenario.generate import CityParams, city_toml, generate_city
+
+    params = CityParams(vertiports=args.vertiports, traffic=args.traffic, seed=args.seed)
+    path = Path(args.out)
+    if path.exists() and not path.is_dir() and not args.force:
+        raise ConfigError(f"{path} already exists; pass --force to overwrite it")
+    out_file(path)
+    city = generate_city(params)
+    text = city_toml(city, args.name)
+    sc = parse_scenario(text, str(path))  # what is written always validates
+    atomic_write_text(path, text)
+    print(
+        f"wrote {path}: scenario {sc.name!r}, {len(sc.vertiports)} vertiports, "
+        f"{len(sc.links)} links, {len(sc.routes)} routes, {sc.num_aircraft} aircraft at "
+        f"{city.spacing_s:g} s spacing per first link (traffic x{params.traffic:g})"
+    )
+    return 0
+
+
 def cmd_scenario_schema(args) -> int:
     """``scenario schema``: the JSON Schema of scenario files, printed or written to ``--out``."""
     import json
