@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install -q -c constraints.txt
 ALL_EXTRAS := test,bluesky,ray,dev
 
-.PHONY: install install-run demo test test-all test-latest test-compat lock lint bench clean
+.PHONY: install install-run demo test test-all test-latest test-compat test-wheel lock lint bench clean
 
 $(PY):
 	python3 -m venv $(VENV)
@@ -25,6 +25,17 @@ demo: install-run
 # The default test suite (slow tests excluded; see DEVELOPERS.md).
 test: install
 	$(PY) -m pytest
+
+# The wheel as a user gets it: built, checked for its licence and data files, installed into
+# a fresh venv outside the repository, and run there.
+test-wheel: $(PY)
+	rm -rf build/wheel build/wheel-venv
+	$(PY) -m pip wheel -q --no-deps -w build/wheel .
+	$(PY) -c "import sys, zipfile, glob; n = zipfile.ZipFile(glob.glob('build/wheel/*.whl')[0]).namelist(); need = ['quietsky/py.typed', 'quietsky/pretrained/index.json', 'quietsky/scenario/data/south-austin.toml']; miss = [x for x in need if x not in n] + ([] if any(x.endswith('licenses/LICENSE') for x in n) else ['LICENSE']); sys.exit('wheel lacks ' + ', '.join(miss) if miss else 0)"
+	python3 -m venv build/wheel-venv
+	build/wheel-venv/bin/python -m pip install -q -c constraints.txt build/wheel/*.whl
+	cd /tmp && $(CURDIR)/build/wheel-venv/bin/quietsky simulate --episodes 1 --num-envs 1 --quiet --out $(CURDIR)/build/wheel-run
+	cd /tmp && $(CURDIR)/build/wheel-venv/bin/quietsky pretrained list
 
 test-all: install
 	$(PY) -m pytest -m "slow or not slow"
