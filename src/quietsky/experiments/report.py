@@ -42,7 +42,7 @@ FRONT = SweepConfig(
     snapshot_every=20,
 )
 FRONT_CURVE_EPISODES = 10
-FRONT_CURVE_UPDATES = (20, 40, 60, 80, 120, 160, 240)
+FRONT_CURVE_UPDATES = (20, 40, 80, 120, 240)
 
 
 def pretrained_study(episodes: int | None = None) -> SweepConfig:
