@@ -91,7 +91,7 @@ def _int_list(text: str | None, option: str) -> list[int] | None:
 
 
 def cmd_curve(args) -> int:
-    from quietsky.experiments.curve import FAMILIES, prepare_curve, run_curve
+    from quietsky.experiments.curve import curve_markdown, prepare_curve, run_curve
 
     out = Path(args.sweep)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
@@ -103,20 +103,7 @@ def cmd_curve(args) -> int:
         res = run_curve(out, args.episodes, modes, updates, args.workers, cb)
     finally:
         bar.close()
-    rows = res["rows"]
-    cols = [(f, p) for f in FAMILIES for p in ("clean", "paper") if (f, p) in res["plateaus"]]
-    hv = {(r["update"], r["family"], r["protocol"]): r["hypervolume"] for r in rows}
-    print(
-        "hypervolume by PPO updates per policy (" + f"{args.episodes} episodes; "
-        f"baselines' front {rows[0]['hv_baselines']:.3f} clean, "
-        f"{next(r['hv_baselines'] for r in rows if r['protocol'] == 'paper'):.3f} paper)"
-    )
-    print("  updates  " + "  ".join(f"{f[:11]:>11} {p:<5}" for f, p in cols))
-    for u in sorted({r["update"] for r in rows}):
-        cells = [hv.get((u, f, p)) for f, p in cols]
-        print(f"  {u:7d}  " + "  ".join(f"{'':>17}" if v is None else f"{v:17.3f}" for v in cells))
-    for (f, p), u in res["plateaus"].items():
-        print(f"  {f} {p}: within 2 % of its best hypervolume from update {u}")
+    print(curve_markdown(res).rsplit("\n\n", 1)[0])  # the report's section, less its image
     print(f"wrote {out / 'curve.csv'} and {out / 'curve.png'} (.svg)")
     return 0
 

@@ -64,6 +64,7 @@ REWARD_VARIANTS = ("default", "paper")
 SEPARATION_TERMS = ("count", "risk")
 ENERGY_TERMS = ("power", "per-climb")
 PER_CLIMB_PENALTY = 0.05  # the fixed penalty per climb of energy_term "per-climb"
+STEP_S = 4.0  # the decision interval every per-step reward term refers to (spec: 4 s)
 RISK_LOOKAHEAD_S = 60.0  # the risk term's horizon: predicted closest approach within it
 
 
@@ -196,7 +197,7 @@ class Reward:
 
         power = POWER_PRESETS[perf.power_model]
         self.energy_scale_j = (
-            power.weight_n * perf.max_vertical_speed_mps * 4.0 / power.efficiency
+            power.weight_n * perf.max_vertical_speed_mps * STEP_S / power.efficiency
         )  # a full-rate climb over one 4 s decision step
         self.separation = separation
         self.rho, self.curve, self.variant = rho, curve, variant

@@ -171,7 +171,7 @@ class ClimbIfWorthIt:
     needs_intruders = False
 
     def __init__(self, net, rho: float = 0.3, energy_weight: float = 0.1) -> None:
-        from quietsky.env.reward import check_energy_weights, noise_term
+        from quietsky.env.reward import STEP_S, check_energy_weights, noise_term
         from quietsky.noise import npd_curve
         from quietsky.sim.atmosphere import cas_to_tas_mps
         from quietsky.units import KT_TO_MPS
@@ -182,11 +182,10 @@ class ClimbIfWorthIt:
         sc = net.scenario
         perf = sc.performance
         r = noise_term(net.layers_m, sc.layers_ft, npd_curve("L-centreline", sc.npd))
-        step_s = 4.0  # the decision interval the reward terms are per
-        self.saving_per_s = np.append(r[:-1] - r[1:], 0.0) / step_s  # [NL], 0 at the top
+        self.saving_per_s = np.append(r[:-1] - r[1:], 0.0) / STEP_S  # [NL], 0 at the top
         dh = np.diff(net.layers_m)
         self.cost = np.append(  # [NL]; nothing is worth a climb from the top layer
-            energy_weight * dh / (perf.max_vertical_speed_mps * step_s), np.inf
+            energy_weight * dh / (perf.max_vertical_speed_mps * STEP_S), np.inf
         )
         self.tas_above_mps = np.append(
             cas_to_tas_mps(perf.cruise_cas_kt * KT_TO_MPS, net.layers_m[1:]), 1.0
