@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from quietsky.geometry import haversine_m, segments_intersect
+from quietsky.sim.separation import legs_meet
 from tests.builders import build
 
 
@@ -94,7 +95,8 @@ def test_rest_intersection_tables_match_brute_force(sa_net):
                 for p in a
                 for q in b
             )
-            assert net.rest_intersect[g, h] == hit
+            gg, rh, hh = np.array([g]), net.leg_route[[h]], np.array([h])
+            assert legs_meet(net, gg, rh, hh, include_current=False)[0] == hit
             hit_incl = hit or any(
                 segments_intersect(
                     net.leg_start_xy_m[p],
@@ -105,7 +107,7 @@ def test_rest_intersection_tables_match_brute_force(sa_net):
                 for p in range(g, last[g] + 1)
                 for q in range(h, last[h] + 1)
             )
-            assert net.rest_intersect_incl[g, h] == hit_incl
+            assert legs_meet(net, gg, rh, hh, include_current=True)[0] == hit_incl
 
 
 def test_reverse_links(south_austin, sa_net):

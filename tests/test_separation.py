@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from quietsky.geometry import segments_intersect
 from quietsky.sim.separation import (
     close_pairs,
+    grid_candidates,
     los_in_interval,
     pairs_with,
     paper_link_filter,
@@ -143,3 +144,64 @@ def test_paper_link_filter_equals_loop(sa_net, rng):
     got = paper_link_filter(li, lj, rev)
     ref = [not (a >= 0 and b >= 0 and (a == b or rev[a] == b)) for a, b in zip(li, lj)]
     assert got.tolist() == ref
+
+
+def sweep_close_pairs(x_m, y_m, alt_m, mask, radius_h_m, radius_v_m=np.inf):
+    """The sort-and-sweep search the grid replaced (its output order is the contract)."""
+    fe, fa = np.nonzero(mask)
+    x = x_m[fe, fa]
+    span = float(np.ptp(x)) + 2.0 * radius_h_m + 1.0
+    key = fe * span + (x - x.min())
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    upto = np.searchsorted(key, key + radius_h_m, side="left")
+    counts = upto - np.arange(key.size) - 1
+    first = np.repeat(np.arange(key.size), counts)
+    second = (
+        first + 1 + np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    )
+    p, q = order[first], order[second]
+    dx = x[p] - x[q]
+    dy = y_m[fe[p], fa[p]] - y_m[fe[q], fa[q]]
+    ok = dx * dx + dy * dy < radius_h_m * radius_h_m
+    if np.isfinite(radius_v_m):
+        ok &= np.abs(alt_m[fe[p], fa[p]] - alt_m[fe[q], fa[q]]) < radius_v_m
+    p, q = p[ok], q[ok]
+    i, j = fa[p], fa[q]
+    return fe[p], np.minimum(i, j), np.maximum(i, j)
+
+
+@pytest.mark.parametrize("layout", ["uniform", "clustered", "on-cell-edges"])
+def test_grid_close_pairs_equal_the_sweep_in_order(rng, layout):
+    """Same pairs in the same order as the sort-and-sweep search (bit-identical sums)."""
+    for _ in range(10):
+        x, y, z, mask = random_state(rng, E=3, W=200, spread=6000.0)
+        if layout == "clustered":  # many aircraft in a few cells, some at one point
+            x = np.round(x / 2000.0) * 2000.0 + rng.normal(0, 50, x.shape)
+            y = np.round(y / 2000.0) * 2000.0 + rng.normal(0, 50, y.shape)
+            x[:, :5] = x[:, :1]
+            y[:, :5] = y[:, :1]
+        elif layout == "on-cell-edges":  # coordinates on multiples of the radius
+            x = np.round(x / 900.0) * 900.0
+            y = np.round(y / 450.0) * 450.0
+        for rv in (200.0, np.inf):
+            got = close_pairs(x, y, z, mask, 900.0, rv)
+            ref = sweep_close_pairs(x, y, z, mask, 900.0, rv)
+            for a, b in zip(got, ref):
+                np.testing.assert_array_equal(a, b)
+
+
+def test_grid_candidates_cover_every_close_pair(rng):
+    env = rng.integers(0, 3, 500)
+    x, y = rng.uniform(-5e3, 5e3, 500), rng.uniform(-5e3, 5e3, 500)
+    p, q = grid_candidates(env, x, y, 700.0)
+    cand = {(min(a, b), max(a, b)) for a, b in zip(p.tolist(), q.tolist())}
+    assert len(cand) == p.size and not (p == q).any()  # each pair once, never a point with itself
+    near = {
+        (a, b)
+        for a in range(500)
+        for b in range(a + 1, 500)
+        if env[a] == env[b] and np.hypot(x[a] - x[b], y[a] - y[b]) < 700.0
+    }
+    assert near <= cand
+    assert len(cand) < 0.2 * 500 * 499 / 2  # a neighbourhood, not all pairs

@@ -119,16 +119,22 @@ def segments_intersect(p1, p2, q1, q2, tol_m: float = 1e-3) -> np.ndarray:
     return proper | (d <= tol_m)
 
 
-def segment_circle_crossings(p0, d_unit, length_m: float, centre, radius_m: float) -> list[float]:
-    """Arc lengths t in (0, length_m) where the ray p0 + t*d_unit crosses the circle boundary."""
-    fx, fy = p0[0] - centre[0], p0[1] - centre[1]
-    b = fx * d_unit[0] + fy * d_unit[1]
-    c = fx * fx + fy * fy - radius_m * radius_m
+def segment_circle_crossings(p0, d_unit, length_m, centre, radius_m) -> np.ndarray:
+    """Arc lengths t in (0, length_m) where the ray p0 + t*d_unit crosses a circle's boundary.
+
+    Points ``[..., 2]`` (m), ``length_m`` and ``radius_m`` ``[...]``, all broadcast together.
+    Returns ``[..., 2]``: the entry and exit crossings, NaN where there is none in range.
+    """
+    p0, d_unit, centre = (np.asarray(a, dtype=np.float64) for a in (p0, d_unit, centre))
+    fx, fy = p0[..., 0] - centre[..., 0], p0[..., 1] - centre[..., 1]
+    b = fx * d_unit[..., 0] + fy * d_unit[..., 1]
+    c = fx * fx + fy * fy - np.asarray(radius_m) * radius_m
     disc = b * b - c
-    if disc <= 0:
-        return []
-    root = float(np.sqrt(disc))
-    return [t for t in (-b - root, -b + root) if 0.0 < t < length_m]
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t = np.stack([-b - root, -b + root], axis=-1)
+    length = np.asarray(length_m, dtype=np.float64)[..., None]
+    ok = (disc > 0)[..., None] & (t > 0.0) & (t < length)
+    return np.where(ok, t, np.nan)
 
 
 def segment_distance_m(p1, p2, q1, q2) -> np.ndarray:

@@ -29,8 +29,15 @@ from functools import cached_property
 
 import numpy as np
 
-from quietsky.geometry import LocalProjection, segment_circle_crossings, segments_intersect
+from quietsky.geometry import LocalProjection, segment_circle_crossings
 from quietsky.scenario import Scenario
+from quietsky.segments import (
+    hit_bits,
+    route_segments,
+    segment_pairs,
+    suffix_hits,
+    unique_segments,
+)
 from quietsky.units import FT_TO_M, KT_TO_MPS
 
 
@@ -68,9 +75,13 @@ class Network:
     zb_vport: np.ndarray  # [B] int vertiport zone the point is inside, -1 if none
     zb_zone: np.ndarray  # [B] int zone actually occupied (clean protocol)
     zb_link_paper: np.ndarray  # [B] int "current link" of the reference traffic manager, -1 if none
-    # reference intruder filter: do the full legs after leg g and after leg h intersect?
-    rest_intersect: np.ndarray  # [G, G] bool, legs strictly after g (h)
-    rest_intersect_incl: np.ndarray  # [G, G] bool, legs from g (h) on, the current ones included
+    # distinct segments (quietsky.segments) and the reference intruder filter's tables
+    leg_seg: np.ndarray  # [G] int, the distinct segment each leg flies
+    leg_last: np.ndarray  # [G] int, the last leg of the leg's route
+    seg_start_xy_m: np.ndarray  # [U, 2]
+    seg_end_xy_m: np.ndarray  # [U, 2]
+    route_segs: np.ndarray  # [R, Kmax] int, segments of each route's legs, -1 padded
+    suffix_hits: np.ndarray  # [G + 1, W] uint64: segments hit by legs g..end of its route
     route_legs_xy_m: np.ndarray  # [R, Kmax, 2, 2] leg endpoints, padded with NaN
     # fly-by navigation: the active waypoint of leg g is its end, leg_end_xy_m[g]
     leg_next: np.ndarray  # [G] int, the next leg of non-zero length on the route, -1 if none
@@ -177,7 +188,7 @@ def build_network(scenario: Scenario) -> Network:
     spacing = float(10.0 ** np.ceil(np.log10(legs["route_length"].max() + 1.0)) * 10.0)
     leg_key = legs["leg_route"] * spacing + legs["leg_s0"]
     zb = _zone_tables(sc, legs, vport_xy, radius, spacing)
-    rest, rest_incl, padded = _rest_intersections(legs)
+    paths = _path_tables(legs)
 
     index = sc.route_index
     return Network(
@@ -207,9 +218,7 @@ def build_network(scenario: Scenario) -> Network:
         zb_vport=zb["vport"],
         zb_zone=zb["zone"],
         zb_link_paper=zb["link_paper"],
-        rest_intersect=rest,
-        rest_intersect_incl=rest_incl,
-        route_legs_xy_m=padded,
+        **paths,
         **_fly_by_tables(legs),
         ac_ids=tuple(d.id for d in sc.departures),
         ac_route=np.array([index[d.route] for d in sc.departures], dtype=np.int64),
@@ -296,40 +305,73 @@ def _zone_tables(
       the route starts outside every circle), and kept while crossing the next circle.
     """
     V = len(radius)
+    seg, seg_start, seg_end = unique_segments(legs["leg_start"], legs["leg_end"])
+    first_leg = np.zeros(len(seg_start), dtype=np.int64)
+    first_leg[seg[::-1]] = np.arange(len(seg))[::-1]  # a leg flying each segment
+    cross = segment_circle_crossings(
+        seg_start[:, None],
+        legs["leg_dir"][first_leg][:, None],
+        legs["leg_len"][first_leg][:, None],
+        vport_xy[None],
+        radius[None],
+    ).reshape(len(seg_start), 2 * V)  # [U, 2V] in the order (vertiport, entry/exit)
+    # every cut of every route: leg starts, then circle crossings; sorted and deduplicated
+    cu, ck = np.nonzero(~np.isnan(cross))  # the crossings, by segment
+    per_seg = np.bincount(cu, minlength=len(seg_start))
+    offset = np.cumsum(per_seg) - per_seg
+    count = per_seg[seg]  # crossings of each leg
+    leg_of = np.repeat(np.arange(len(seg)), count)
+    nth = np.arange(leg_of.size) - np.repeat(np.cumsum(count) - count, count)
+    at = offset[seg[leg_of]] + nth
+    cut_g = np.concatenate([np.arange(len(seg)), leg_of])
+    cut_s = np.concatenate([legs["leg_s0"], legs["leg_s0"][leg_of] + cross[cu[at], ck[at]]])
+    cut_r = legs["leg_route"][cut_g]
+    order = np.lexsort((cut_s, cut_r))
+    cut_r, cut_s = cut_r[order], cut_s[order]
+    fresh = np.ones(cut_s.size, dtype=bool)
+    fresh[1:] = (cut_r[1:] != cut_r[:-1]) | (cut_s[1:] != cut_s[:-1])
+    cut_r, cut_s = cut_r[fresh], cut_s[fresh]
+    # intervals [a, b): consecutive cuts of a route, the last one up to the route's end
+    a_s = cut_s
+    b_s = np.append(cut_s[1:], 0.0)
+    last = np.append(cut_r[1:] != cut_r[:-1], True)
+    b_s[last] = legs["route_length"][cut_r[last]]
+    live = b_s > a_s
+    iv_r, a_s, b_s = cut_r[live], a_s[live], b_s[live]
+    mid = 0.5 * (a_s + b_s)
+    first, n = legs["route_first"][iv_r], legs["route_n"][iv_r]
+    # the leg holding the midpoint: legs of a route are contiguous, with ascending starts
+    key = legs["leg_route"] * spacing + legs["leg_s0"]
+    g = np.searchsorted(key, iv_r * spacing + mid, side="right") - 1
+    g = np.clip(g, first, first + n - 1)
+    s0 = legs["leg_s0"]
+    g += (g + 1 < first + n) & (s0[np.minimum(g + 1, len(s0) - 1)] <= mid)  # key rounding
+    g -= (g > first) & (s0[g] > mid)
+    p = legs["leg_start"][g] + (mid - legs["leg_s0"][g])[:, None] * legs["leg_dir"][g]
+    vp_all = np.full(mid.size, -1, dtype=np.int64)
+    for lo in range(0, mid.size, 8192):  # [chunk, V] distances
+        sl = slice(lo, lo + 8192)
+        dx = vport_xy[None, :, 0] - p[sl, None, 0]
+        dist = np.hypot(dx, vport_xy[None, :, 1] - p[sl, None, 1])
+        inside = dist < radius[None]
+        near = np.argmin(np.where(inside, dist, np.inf), axis=1)
+        vp_all[sl] = np.where(inside.any(axis=1), near, -1)
     keys, vps, zones, lpaper = [], [], [], []
-    for r in range(len(sc.routes)):
-        g0, n = legs["route_first"][r], legs["route_n"][r]
-        cuts = set()
-        for g in range(g0, g0 + n):
-            cuts.add(float(legs["leg_s0"][g]))
-            for v in range(V):
-                for t in segment_circle_crossings(
-                    legs["leg_start"][g],
-                    legs["leg_dir"][g],
-                    legs["leg_len"][g],
-                    vport_xy[v],
-                    radius[v],
-                ):
-                    cuts.add(float(legs["leg_s0"][g] + t))
-        bounds = sorted(cuts) + [float(legs["route_length"][r])]
+    leg_link = legs["leg_link"]
+    start = np.flatnonzero(np.append(True, iv_r[1:] != iv_r[:-1]))
+    stop = np.append(start[1:], iv_r.size)
+    for i0, i1 in zip(start.tolist(), stop.tolist()):
+        r = int(iv_r[i0])
         prev_inside, link_p, last_link = True, -1, -1
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            if b <= a:
-                continue
-            mid = 0.5 * (a + b)
-            g = g0 + int(np.searchsorted(legs["leg_s0"][g0 : g0 + n], mid, side="right")) - 1
-            p = legs["leg_start"][g] + (mid - legs["leg_s0"][g]) * legs["leg_dir"][g]
-            dist = np.hypot(*(vport_xy - p).T)
-            inside = np.flatnonzero(dist < radius)
-            vp = int(inside[np.argmin(dist[inside])]) if inside.size else -1
-            link = int(legs["leg_link"][g])
+        for a, gi, vp in zip(a_s[i0:i1].tolist(), g[i0:i1].tolist(), vp_all[i0:i1].tolist()):
+            link = int(leg_link[gi])
             if link >= 0:
                 last_link = link
             if vp < 0 and (prev_inside or link_p < 0) and last_link >= 0:
                 link_p = last_link
             zone = vp if vp >= 0 else (V + last_link if last_link >= 0 else -1)
             if zone < 0:  # a route starting on a connector outside all circles: use its first link
-                zone = V + int(legs["leg_link"][g + 1])
+                zone = V + int(leg_link[gi + 1])
             prev_inside = vp >= 0
             if (
                 vps
@@ -349,36 +391,26 @@ def _zone_tables(
     }
 
 
-def _rest_intersections(legs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``rest[g, h]``: any full leg after g (its route) intersects any full leg after h (its).
-
-    Also returns the same with legs g and h themselves included, and the padded per-route legs.
-    """
-    G = len(legs["leg_len"])
-    R = len(legs["route_n"])
-    kmax = int(legs["route_n"].max())
+def _path_tables(legs: dict) -> dict:
+    """Distinct segments, the padded per-route legs and the suffix hit bitsets of the
+    reference filter (e) (:mod:`quietsky.segments`)."""
+    first, n = legs["route_first"], legs["route_n"]
+    R, kmax = len(n), int(n.max())
+    k = np.arange(kmax)
+    valid = k[None, :] < n[:, None]
+    g = np.where(valid, first[:, None] + k[None, :], 0)
     padded = np.full((R, kmax, 2, 2), np.nan)
-    for r in range(R):
-        g0, n = legs["route_first"][r], legs["route_n"][r]
-        padded[r, :n, 0] = legs["leg_start"][g0 : g0 + n]
-        padded[r, :n, 1] = legs["leg_end"][g0 : g0 + n]
-    hit = segments_intersect(
-        legs["leg_start"][:, None],
-        legs["leg_end"][:, None],
-        legs["leg_start"][None, :],
-        legs["leg_end"][None, :],
-    )  # [G, G] leg-leg
-    last = legs["route_first"][legs["leg_route"]] + legs["route_n"][legs["leg_route"]] - 1
-    # after[g, g'] = g' is a leg of g's route strictly after g
-    idx = np.arange(G)
-    after = (legs["leg_route"][None, :] == legs["leg_route"][:, None]) & (
-        idx[None, :] > idx[:, None]
-    )
-    after &= idx[None, :] <= last[:, None]
-    # rest[g, h] = any_{g' after g, h' after h} hit[g', h']
-    h = hit.astype(np.int64)
-    a = after.astype(np.int64)
-    rest = (a @ h @ a.T) > 0
-    b = (after | np.eye(G, dtype=bool)).astype(np.int64)
-    rest_incl = (b @ h @ b.T) > 0
-    return rest, rest_incl, padded
+    padded[valid, 0] = legs["leg_start"][g[valid]]
+    padded[valid, 1] = legs["leg_end"][g[valid]]
+    leg_seg, seg_start, seg_end = unique_segments(legs["leg_start"], legs["leg_end"])
+    u, v = segment_pairs(seg_start, seg_end)
+    bits = hit_bits(len(seg_start), u, v)
+    return {
+        "leg_seg": leg_seg,
+        "leg_last": first[legs["leg_route"]] + n[legs["leg_route"]] - 1,
+        "seg_start_xy_m": seg_start,
+        "seg_end_xy_m": seg_end,
+        "route_segs": route_segments(leg_seg, first, n),
+        "suffix_hits": suffix_hits(bits, leg_seg, first, n),
+        "route_legs_xy_m": padded,
+    }

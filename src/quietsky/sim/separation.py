@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from quietsky.geometry import segments_intersect
+from quietsky.segments import paths_meet
 
 
 def close_pairs(
@@ -27,33 +28,73 @@ def close_pairs(
     """Pairs ``(e, i, j)``, i < j, both in ``mask`` [E, W], closer than both radii.
 
     Horizontal distance < ``radius_h_m`` and |altitude difference| < ``radius_v_m``; positions
-    [E, W] in metres. Sort and sweep: aircraft are sorted by (env, x) and only those less than
-    the radius apart in x are paired and tested, so the cost grows with the number of nearby
-    pairs rather than with W^2.
+    [E, W] in metres. A uniform grid of ``radius_h_m`` cells, batched over envs
+    (:func:`grid_candidates`): only aircraft in the same or a neighbouring cell are tested, so
+    the work grows with the aircraft and their nearby pairs, never with W^2 or with a strip of
+    the city. Pairs come out in a fixed order: by the (env, x) rank of their lower-ranked end,
+    then of the other (the order of the sort-and-sweep search this replaced, so results that
+    sum over pairs are unchanged to the bit).
     """
     fe, fa = np.nonzero(mask)
     if fe.size < 2:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, empty
-    x = x_m[fe, fa]
-    span = float(np.ptp(x)) + 2.0 * radius_h_m + 1.0
-    key = fe * span + (x - x.min())  # envs occupy disjoint key ranges, > radius apart
-    order = np.argsort(key, kind="stable")
-    key = key[order]
-    upto = np.searchsorted(key, key + radius_h_m, side="left")
-    counts = upto - np.arange(key.size) - 1
-    total = int(counts.sum())
-    first = np.repeat(np.arange(key.size), counts)
-    second = first + 1 + np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    p, q = order[first], order[second]
+    x, y = x_m[fe, fa], y_m[fe, fa]
+    p, q = grid_candidates(fe, x, y, radius_h_m)
     dx = x[p] - x[q]
-    dy = y_m[fe[p], fa[p]] - y_m[fe[q], fa[q]]
+    dy = y[p] - y[q]
     ok = dx * dx + dy * dy < radius_h_m * radius_h_m
     if np.isfinite(radius_v_m):
         ok &= np.abs(alt_m[fe[p], fa[p]] - alt_m[fe[q], fa[q]]) < radius_v_m
     p, q = p[ok], q[ok]
+    # the fixed order: (env, x) ranks, ties by index (a stable sort)
+    span = float(np.ptp(x)) + 2.0 * radius_h_m + 1.0
+    rank = np.empty(fe.size, dtype=np.int64)
+    rank[np.argsort(fe * span + (x - x.min()), kind="stable")] = np.arange(fe.size)
+    lo, hi = np.minimum(rank[p], rank[q]), np.maximum(rank[p], rank[q])
+    order = np.argsort(lo * fe.size + hi, kind="stable")
+    p, q = p[order], q[order]
     i, j = fa[p], fa[q]
     return fe[p], np.minimum(i, j), np.maximum(i, j)
+
+
+#: the half stencil of a cell: itself (pairs within it once) and four of its eight neighbours
+_HALF_STENCIL = ((0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def grid_candidates(
+    env: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, cell_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``(p, q)``, p != q, each unordered pair once, of points in the same env
+    whose cells of ``cell_m`` metres are the same or adjacent: every pair closer than
+    ``cell_m`` is among them. Points [n] (env int, x and y in metres).
+
+    The points are sorted by (env, cell column, cell row); each point finds its own cell's
+    later points and the points of four neighbouring cells by binary search, so the work is
+    ``O(n log n)`` plus the candidates (about ``4.5 x`` the pairs closer than ``cell_m`` at
+    uniform density).
+    """
+    cx = np.floor((x_m - x_m.min()) / cell_m).astype(np.int64)
+    cy = np.floor((y_m - y_m.min()) / cell_m).astype(np.int64) + 1  # a free row below
+    rows = int(cy.max()) + 2  # and one above
+    cols = int(cx.max()) + 2  # a free column right of every env's block
+    key = (env * cols + cx) * rows + cy
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    n = ks.size
+    starts = [np.arange(1, n + 1)]  # own cell: the points after this one
+    stops = [np.searchsorted(ks, ks, side="right")]
+    for dcx, dcy in _HALF_STENCIL:
+        target = ks + dcx * rows + dcy
+        starts.append(np.searchsorted(ks, target, side="left"))
+        stops.append(np.searchsorted(ks, target, side="right"))
+    start = np.concatenate(starts)
+    counts = np.maximum(np.concatenate(stops) - start, 0)
+    total = int(counts.sum())
+    first = np.repeat(np.tile(np.arange(n), len(starts)), counts)
+    nth = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    second = np.repeat(start, counts) + nth
+    return order[first], order[second]
 
 
 def cross_pairs(
@@ -67,8 +108,8 @@ def cross_pairs(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs ``(p, q)`` of points of set P and set Q in the same env closer than
     ``radius_m`` horizontally (metres; env arrays int). Sort and sweep in x, as
-    :func:`close_pairs`: the work grows with the pairs less than the radius apart in x, never
-    with |P| x |Q|."""
+    the reference search before :func:`close_pairs` moved to a grid: the work grows with the
+    pairs less than the radius apart in x, never with |P| x |Q|."""
     empty = np.zeros(0, dtype=np.int64)
     if e_p.size == 0 or e_q.size == 0 or not radius_m > 0:
         return empty, empty
@@ -128,8 +169,9 @@ def remaining_paths_intersect(
     Static tables settle most pairs: the later full legs already intersect, or not even the full
     current legs do; only the rest need segment tests on the partial current legs.
     """
-    hit = net.rest_intersect[leg_i, leg_j].copy()
-    open_ = ~hit & net.rest_intersect_incl[leg_i, leg_j]
+    hit = legs_meet(net, leg_i, route_j, leg_j, include_current=False)
+    open_ = ~hit
+    open_[open_] = legs_meet(net, leg_i[open_], route_j[open_], leg_j[open_], include_current=True)
     if open_.any():
         idx = np.flatnonzero(open_)
         hit[idx] = _partial_paths_intersect(
@@ -144,6 +186,23 @@ def remaining_paths_intersect(
             y_j[idx],
         )
     return hit
+
+
+def legs_meet(net, leg_i, route_j, leg_j, include_current: bool) -> np.ndarray:
+    """[P] bool: does a full leg of i's route after ``leg_i`` meet one of j's after ``leg_j``
+    (from them on with ``include_current``)? Static tables of :mod:`quietsky.segments`."""
+    if leg_i.size == 0:
+        return np.zeros(0, dtype=bool)
+    return paths_meet(
+        net.suffix_hits,
+        net.route_segs,
+        net.route_leg_first,
+        net.leg_last,
+        leg_i,
+        route_j,
+        leg_j,
+        include_current,
+    )
 
 
 def _partial_paths_intersect(net, route_i, leg_i, x_i, y_i, route_j, leg_j, x_j, y_j):
