@@ -109,6 +109,67 @@ def bench(
     return out
 
 
+def _scale_worker(traffic: float, vertiports: int, seed: int, q) -> None:
+    import tempfile
+    from pathlib import Path
+
+    from quietsky.env.vector import EnvConfig, VectorEnv
+    from quietsky.experiments.scaling import generated_scenario
+    from quietsky.network import build_network
+    from quietsky.scenario import load_scenario
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = generated_scenario(vertiports, traffic, seed, Path(tmp))
+        t0 = time.perf_counter()
+        net = build_network(load_scenario(path))
+        build_s = time.perf_counter() - t0
+        env = VectorEnv(EnvConfig(scenario=str(path)), 1, network=net, autoreset=False)
+    climb = np.full((1, env.max_aircraft), 2, dtype=np.int64)
+    obs, _ = env.reset(seed=seed)
+    steps = airborne = peak = 0
+    t0 = time.perf_counter()
+    while True:
+        n = int(obs.active.sum())
+        airborne += n
+        peak = max(peak, n)
+        obs, _, _, _, info = env.step(climb)
+        steps += 1
+        if info["episodes"]:
+            break
+    elapsed = time.perf_counter() - t0
+    q.put(
+        {
+            "traffic": traffic,
+            "vertiports": vertiports,
+            "flights": net.num_aircraft,
+            "steps": steps,
+            "mean_airborne": airborne / steps,
+            "peak_airborne": peak,
+            "rate": airborne / elapsed,
+            "s_per_step": elapsed / steps,
+            "s_per_aircraft_step": elapsed / max(airborne, 1),
+            "episode_s": elapsed,
+            "build_s": build_s,
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        }
+    )
+
+
+def bench_scale(levels, seed: int = 0) -> list[dict]:
+    """One whole episode of the full env step (one env, always-climb, every metric on) of a
+    generated city per ``(traffic, vertiports)`` level, each in a fresh process (its own peak
+    RSS; the network build is timed apart). Aircraft-steps are airborne aircraft per step."""
+    ctx = mp.get_context("spawn")
+    out = []
+    for traffic, vertiports in levels:
+        q = ctx.Queue()
+        p = ctx.Process(target=_scale_worker, args=(float(traffic), int(vertiports), seed, q))
+        p.start()
+        out.append(q.get())
+        p.join()
+    return out
+
+
 def machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:

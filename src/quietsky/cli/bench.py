@@ -173,3 +173,49 @@ def cmd_bench_soak(args) -> int:
             f"Python objects {objs:+,} from the first block to the last"
         )
     return 0
+
+
+def cmd_bench_scale(args) -> int:
+    from quietsky.bench import bench_scale, machine
+    from quietsky.cli.args import out_dir
+    from quietsky.experiments.scaling import (
+        SCALE_LEVELS,
+        fit_exponent,
+        physics_checks,
+        plot_scale,
+        scale_markdown,
+    )
+    from quietsky.io import atomic_write_json, atomic_write_text
+
+    out = out_dir(args.out) if args.out else None
+    levels = args.levels or SCALE_LEVELS
+    print(
+        f"quietsky {__version__} · city scale · generated cities (seed {args.seed}) · one env · "
+        "always-climb · full env step (sim, observations, rewards, metrics), one episode each"
+    )
+    print(f"machine: {machine()}")
+    rows = bench_scale(levels, seed=args.seed)
+    exponent = fit_exponent([r["mean_airborne"] for r in rows], [r["s_per_step"] for r in rows])
+    physics = None if args.no_physics else physics_checks()
+    text = scale_markdown(rows, exponent, physics)
+    print(text)
+    if out is not None:
+        cols = list(rows[0])
+        csv = (
+            ",".join(cols)
+            + "\n"
+            + "".join(
+                ",".join(f"{r[c]:.6g}" if isinstance(r[c], float) else str(r[c]) for c in cols)
+                + "\n"
+                for r in rows
+            )
+        )
+        atomic_write_text(out / "scale.csv", csv)
+        atomic_write_json(
+            out / "scale.json",
+            {"machine": machine(), "rows": rows, "exponent": exponent, "physics": physics},
+        )
+        atomic_write_text(out / "scale.md", text + "\n")
+        plot_scale(rows, exponent, out)
+        print(f"written to {out}/ (scale.csv, scale.json, scale.md, scale.png, scale.svg)")
+    return 0

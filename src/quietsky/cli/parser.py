@@ -27,6 +27,25 @@ def _int_list(text: str) -> tuple[int, ...]:
     return values
 
 
+def _scale_levels(text: str) -> tuple[tuple[float, int], ...]:
+    """``TRAFFIC:VERTIPORTS,...`` (``bench scale --levels``)."""
+    out = []
+    for item in text.split(","):
+        t, _, v = item.strip().partition(":")
+        try:
+            traffic, vertiports = float(t), int(v)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected TRAFFIC:VERTIPORTS pairs such as 1:10,10:50, got {item!r}"
+            ) from None
+        if not (0.0 < traffic <= 1000.0 and 2 <= vertiports <= 500):
+            raise argparse.ArgumentTypeError(
+                f"{item!r}: traffic must be in (0, 1000] and vertiports in [2, 500]"
+            )
+        out.append((traffic, vertiports))
+    return tuple(out)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from quietsky.policies import BASELINES
 
@@ -468,6 +487,22 @@ def _bench(sub) -> None:
     bn.add_argument("--scenario", default="south-austin")
     bn.add_argument("--grid-m", type=_GRID_M, default=100.0)
     bn.set_defaults(func=bench.cmd_bench_noise)
+    bsc = bs.add_parser(
+        "scale",
+        help="env step cost of generated cities at traffic x1 to x100, and physics checks",
+    )
+    bsc.add_argument(
+        "--levels",
+        type=_scale_levels,
+        default=None,
+        help="TRAFFIC:VERTIPORTS pairs (default 1:10,3:20,10:50,30:100,100:200)",
+    )
+    bsc.add_argument("--seed", type=A.int_in(0, 2**31 - 1), default=0, help="city seed")
+    bsc.add_argument(
+        "--no-physics", action="store_true", help="skip the LOS and noise scaling checks"
+    )
+    bsc.add_argument("--out", default=None, help="directory for scale.csv, scale.json, scale.png")
+    bsc.set_defaults(func=bench.cmd_bench_scale)
     bt = bs.add_parser("train", help="training throughput of both presets (rollout vs update)")
     bt.add_argument("--scenario", default="south-austin")
     bt.add_argument("--updates", type=A.int_in(1, 10_000), default=4)

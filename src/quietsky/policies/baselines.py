@@ -37,8 +37,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from quietsky.env.observation import Observation
-from quietsky.geometry import segment_distance_m
 from quietsky.policies.base import CLIMB, DESCEND, HOLD, EpisodeRNGs
+from quietsky.segments import segment_pairs
 
 
 class _Constant:
@@ -86,13 +86,23 @@ class RandomPolicy:
 
 
 def route_conflicts(net, distance_m: float) -> np.ndarray:
-    """[R, R] bool: routes whose polylines come within ``distance_m`` (diagonal False)."""
-    legs = net.route_legs_xy_m  # [R, K, 2, 2], NaN padded
-    R, K = legs.shape[:2]
-    a = legs.reshape(R * K, 2, 2)
-    d = segment_distance_m(a[:, None, 0], a[:, None, 1], a[None, :, 0], a[None, :, 1])
-    d = np.where(np.isnan(d), np.inf, d).reshape(R, K, R, K).min(axis=(1, 3))
-    out = d < distance_m
+    """[R, R] bool: routes whose polylines come within ``distance_m`` (diagonal False).
+
+    Asked of the network's distinct segments (:mod:`quietsky.segments`): the close segment
+    pairs, then routes sharing a close pair, as a product of incidence matrices in row blocks.
+    """
+    R = net.num_routes
+    U = len(net.seg_start_xy_m)
+    u, v = segment_pairs(net.seg_start_xy_m, net.seg_end_xy_m, distance_m)
+    close = np.zeros((U, U), dtype=np.float32)
+    close[u, v] = close[v, u] = 1.0
+    rows = np.repeat(np.arange(R), (net.route_segs >= 0).sum(axis=1))
+    on = np.zeros((R, U), dtype=np.float32)  # route r flies segment u
+    on[rows, net.route_segs[net.route_segs >= 0]] = 1.0
+    near = on @ close  # [R, U]: segments close to some segment of route r
+    out = np.zeros((R, R), dtype=bool)
+    for lo in range(0, R, 1024):
+        out[lo : lo + 1024] = (near[lo : lo + 1024] @ on.T) > 0
     np.fill_diagonal(out, False)
     return out
 
