@@ -3,7 +3,7 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install -q -c constraints.txt
-ALL_EXTRAS := test,bluesky,ray,dev
+ALL_EXTRAS := test,bluesky,ray,torchrl,supersuit,dev
 
 .PHONY: install install-run demo test test-all test-latest test-compat test-wheel lock lint bench clean
 
@@ -14,9 +14,10 @@ $(PY):
 install-run: $(PY)
 	$(PIP) -e .
 
-# The package with the test extras, Ray and the BlueSky backend (what the tests need).
+# The package with the test extras, Ray, the BlueSky backend and the interop recipes' libraries
+# (what the tests need).
 install: $(PY)
-	$(PIP) -e ".[test,bluesky]"
+	$(PIP) -e ".[test,bluesky,torchrl,supersuit]"
 
 # The main job on the built-in South Austin scenario: the quick study (about 3 minutes).
 demo: install-run
@@ -44,7 +45,7 @@ test-all: install
 # purpose, in its own environment, not by a new user.
 test-latest:
 	rm -rf .venv-latest && python3 -m venv .venv-latest
-	.venv-latest/bin/python -m pip install -q --upgrade -c constraints-latest.txt -e ".[test,bluesky]"
+	.venv-latest/bin/python -m pip install -q --upgrade -c constraints-latest.txt -e ".[test,bluesky,torchrl,supersuit]"
 	.venv-latest/bin/python -m pip list 2>/dev/null | grep -i -E "^(numpy|torch|gymnasium|pettingzoo|ray|bluesky-simulator|pytest|hypothesis) "
 	.venv-latest/bin/python -m pytest
 

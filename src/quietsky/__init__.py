@@ -8,3 +8,7 @@ except PackageNotFoundError:  # running from a source tree without an install
     __version__ = "0.0.0+unknown"
 
 __all__ = ["__version__"]
+
+from quietsky.registry import register_with_gymnasium as _register
+
+_register()  # gymnasium.make("quietsky/SouthAustin-v1") works after `import quietsky`

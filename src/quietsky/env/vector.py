@@ -40,7 +40,13 @@ episode ends when every scheduled aircraft has arrived (no 1,800 s empty tail) o
 inside that same call; the returned observation is the first of its new episode, the returned
 rewards / terminated / truncated belong to the episode that ended, and
 ``infos["episodes"]`` lists ``{"env", "episode", "scalars", "zones"}`` for every episode that
-ended (both metric protocols, :mod:`quietsky.metrics`).
+ended (both metric protocols, :mod:`quietsky.metrics`), and ``infos["final_observation"]``
+holds the observation of the step before the reset replaced it.
+
+**Gymnasium** (:mod:`quietsky.env.gym`): the ids are registered with Gymnasium on
+``import quietsky``; ``gymnasium.make(id)`` gives a single-env, fixed-roster view and
+``gymnasium.make_vec(id, num_envs=N)`` a ``gymnasium.vector.VectorEnv`` over this class (one
+team reward per env, per-aircraft rewards in ``infos``).
 
 **Arguments** (:class:`EnvConfig`): scenario, rho, num_intruders, intruder_mode (``all`` |
 ``paper``), reward (``default`` | ``paper``), previous_action (``sent`` | ``effective``),
@@ -93,12 +99,10 @@ from quietsky.errors import ConfigError, UnknownArgumentError
 from quietsky.metrics import LATER_METRICS, empty_metric_fields
 from quietsky.network import build_network
 from quietsky.noise import npd_curve
+from quietsky.registry import ALIASES, ENV_ID, REGISTRY
 from quietsky.scenario import load_scenario
 from quietsky.sim.core import SIM_PRESETS, SimConfig, Simulator
 
-ENV_ID = "quietsky/Network-v1"  # any scenario: make(ENV_ID, scenario="my-city.toml")
-# older ids that still resolve, with what they became (a warning says so)
-ALIASES = {"quietsky/SouthAustin-v0": "quietsky/SouthAustin-v1"}
 MASKED_ACTION_MODES = ("hold", "error")
 BACKENDS = ("builtin", "bluesky")
 
@@ -325,8 +329,7 @@ class VectorEnv:
         }
         ended = np.flatnonzero(st.finished & ~was_finished)
         if ended.size:
-            if truncated.any():
-                infos["final_observation"] = obs
+            infos["final_observation"] = obs  # before the autoreset replaces it
             for e in ended:
                 res = sim.episode_result(int(e))
                 infos["episodes"].append(
@@ -462,9 +465,3 @@ def make(env_id: str = ENV_ID, num_envs: int = 1, preset: str = "default", **kwa
         raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(ENV_PRESETS)}")
     config = ENV_PRESETS[preset].with_(**{**REGISTRY[env_id], **kwargs})
     return VectorEnv(config, num_envs)
-
-
-REGISTRY: dict[str, dict] = {
-    ENV_ID: {},  # the scenario is an argument (default: EnvConfig's, south-austin)
-    "quietsky/SouthAustin-v1": {"scenario": "south-austin"},
-}
