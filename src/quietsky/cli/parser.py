@@ -46,6 +46,17 @@ def _scale_levels(text: str) -> tuple[tuple[float, int], ...]:
     return tuple(out)
 
 
+def _dcb(p) -> None:
+    p.add_argument(
+        "--dcb",
+        type=A.float_in(0.0, 3600.0, lo_open=False),
+        default=None,
+        metavar="HEADWAY_S",
+        help="ground-delay demand-capacity balancing before the episode: minimum headway in "
+        "seconds between planned passages at every vertiport (default: off)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     from quietsky.policies import BASELINES
 
@@ -138,6 +149,7 @@ def _policy_run_args(p, episodes: int, num_envs: int) -> None:
     p.add_argument(
         "--greedy", action="store_true", help="learned policies: most likely valid command"
     )
+    _dcb(p)
     p.add_argument("--device", default="cpu", help="learned policies: torch device")
     A.add_threads(p)
     p.add_argument(
@@ -233,11 +245,13 @@ def _train(sub) -> None:
         help="torch threads of the optimisation (default: the preset's, 2; part of the run's "
         "configuration: one thread count gives one result)",
     )
+    _dcb(tr)
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(func=run.cmd_train)
 
 
 def _sweep_args(p) -> None:
+    _dcb(p)
     p.add_argument("--preset", default="fast", help="PPO preset (default fast)")
     p.add_argument("--env-preset", default="default")
     p.add_argument("--scenario", default="south-austin")

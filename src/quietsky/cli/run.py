@@ -32,6 +32,7 @@ def cmd_evaluate(args) -> int:
         args.device,
         args.threads,
         args.timing,
+        args.dcb,
     )
     env_config = run.env_config
     check_horizon(run.net, env_config)  # fail before any progress output
@@ -68,7 +69,8 @@ def cmd_evaluate(args) -> int:
         write_run(out, records, {"scenario": sc.name, "policy": run.label}, manifest(sc, config))
     print_summary(
         f"{sc.name} · {run.label} · {args.episodes} episode(s) · seed {args.seed} · "
-        f"{env_config.timing} timing · rho {env_config.rho:g}",
+        f"{env_config.timing} timing · rho {env_config.rho:g}"
+        + (f" · DCB headway {env_config.dcb_headway_s:g} s" if env_config.dcb_headway_s else ""),
         summary,
         sc.layers_ft,
         truncated=sum(bool(r.scalars.get("truncated")) for r in records),
@@ -94,6 +96,8 @@ def cmd_train(args) -> int:
     extra = {"rho_input": True, "rho_range": args.rho} if conditioned else {}
     if args.energy_weight:
         extra.update(energy_weight=args.energy_weight, energy_term=args.energy_term)
+    if args.dcb:
+        extra["dcb_headway_s"] = args.dcb
     rho = 0.5 * (args.rho[0] + args.rho[1]) if conditioned else args.rho
     cfg = make_train_config(
         rho, args.preset, args.seed, args.env_preset, args.threads, scenario=args.scenario, **extra

@@ -93,6 +93,13 @@ def print_summary(title: str, summary: dict, layers_ft, truncated: int = 0, limi
         ("throughput, aircraft/h", "throughput_per_h", ".1f"),
     ]
     print("  " + "; ".join(f"{name} {cell(k, f)}" for name, k, f in extra))
+    if "dcb_delay_total_s" in summary:
+        dcb = [
+            ("DCB ground delay: total, s", "dcb_delay_total_s", ".0f"),
+            ("max, s", "dcb_delay_max_s", ".0f"),
+            ("flights delayed (count)", "dcb_delayed_flights", ".0f"),
+        ]
+        print("  " + "; ".join(f"{name} {cell(k, f)}" for name, k, f in dcb))
     if truncated:
         n = summary.get("episode_duration_s", {}).get("n", truncated)
         print(

@@ -132,6 +132,8 @@ class EnvConfig:
     # energy (reward.py): the weight of the energy term (0: the two-weight reward) and its kind
     energy_weight: float = 0.0
     energy_term: str = "power"  # "power" (battery energy above level flight) | "per-climb"
+    # ground-delay DCB before the episode (quietsky.dcb): node headway in s, 0 = off
+    dcb_headway_s: float = 0.0
 
     def __post_init__(self) -> None:
         rho = self.rho
@@ -181,6 +183,9 @@ class EnvConfig:
             )
         if not self.lambda_sep >= 0:
             raise ConfigError(f"lambda_sep must be >= 0, got {self.lambda_sep!r}")
+        dcb = self.dcb_headway_s
+        if isinstance(dcb, bool) or not isinstance(dcb, (int, float)) or not 0 <= dcb <= 3600:
+            raise ConfigError(f"dcb_headway_s must be in [0, 3600] s (0: no DCB), got {dcb!r}")
 
     @property
     def observation(self) -> ObservationConfig:
@@ -194,7 +199,11 @@ class EnvConfig:
 
     @property
     def sim(self) -> SimConfig:
-        return replace(SIM_PRESETS[self.timing], max_episode_s=self.max_episode_s)
+        return replace(
+            SIM_PRESETS[self.timing],
+            max_episode_s=self.max_episode_s,
+            dcb_headway_s=float(self.dcb_headway_s),
+        )
 
     def with_(self, **changes) -> EnvConfig:
         unknown = set(changes) - {f.name for f in fields(self)}

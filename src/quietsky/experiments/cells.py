@@ -92,6 +92,8 @@ class SweepConfig:
     conditioned_updates: int | None = None
     # keep best.pt every this many updates (cells/<cell>/snapshots/) for learning curves
     snapshot_every: int | None = None
+    # ground-delay DCB headway (s) of every cell's env, 0 = off (quietsky.dcb)
+    dcb_headway_s: float = 0.0
 
     def __post_init__(self) -> None:
         from quietsky.agent.ppo import PPO_PRESETS
@@ -118,6 +120,9 @@ class SweepConfig:
                     f"snapshot_every must be a multiple of the {self.preset!r} preset's "
                     f"evaluation interval ({every} updates), got {self.snapshot_every}"
                 )
+        dcb = self.dcb_headway_s
+        if isinstance(dcb, bool) or not isinstance(dcb, (int, float)) or not 0 <= dcb <= 3600:
+            raise SweepError(f"dcb_headway_s must be in [0, 3600] s (0: off), got {dcb!r}")
         if len(self.rhos) * self.seeds > MAX_SWEEP_CELLS:
             raise SweepError(
                 f"{len(self.rhos)} rho values x {self.seeds} seeds = "

@@ -103,7 +103,9 @@ def run_cell(
     net = build_network(load_scenario(cfg.scenario))
     n_envs = min(cfg.eval_episodes, 20)
     if cell.kind == "baseline":
-        env_cfg = ENV_PRESETS[cfg.env_preset].with_(scenario=cfg.scenario)
+        env_cfg = ENV_PRESETS[cfg.env_preset].with_(
+            scenario=cfg.scenario, dcb_headway_s=cfg.dcb_headway_s
+        )
         recs = run_episodes(
             net, make_policy(cell.baseline, net), cfg.eval_episodes, cfg.eval_seed, n_envs, env_cfg
         )
@@ -147,6 +149,8 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
         lo, hi = min(cfg.rhos), max(cfg.rhos)
         extra = {"rho_input": True, "rho_range": (lo, hi)}
         rho = 0.5 * (lo + hi)
+    if cfg.dcb_headway_s:
+        extra["dcb_headway_s"] = cfg.dcb_headway_s
     tcfg = make_train_config(
         rho, cfg.preset, cell.seed, cfg.env_preset, threads, scenario=cfg.scenario, **extra
     )
@@ -180,7 +184,7 @@ def _evaluate_cell(
         if target.exists() and _recorded_sha(target) == sha:
             continue
         policy, ckpt_cfg = load_policy(best, greedy=(mode == "greedy"), max_threads=threads)
-        env = env_cfg or ckpt_cfg.env.with_(scenario=cfg.scenario)
+        env = env_cfg or ckpt_cfg.env.with_(scenario=cfg.scenario, dcb_headway_s=cfg.dcb_headway_s)
         if conditioned:  # one rho at a time, on the same episodes as the per-rho policies
             env = env.with_(rho=rho, rho_range=None)
         recs = run_episodes(net, policy, cfg.eval_episodes, cfg.eval_seed, n_envs, env)

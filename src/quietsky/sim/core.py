@@ -77,6 +77,9 @@ class SimConfig:
     # departures scheduled before this time are created at it (the reference creates its
     # t = 0 departures at 4 s, spec 2.3)
     first_departure_s: float = 0.0
+    # ground-delay DCB (quietsky.dcb): minimum headway (s) between planned passages at each
+    # vertiport; 0 = off. The delays are added to the schedule before the episode.
+    dcb_headway_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -97,6 +100,10 @@ class SimConfig:
             raise ConfigError(f"capture must be 'zero' or 'residual', got {self.capture!r}")
         if not self.first_departure_s >= 0:
             raise ConfigError(f"first_departure_s must be >= 0, got {self.first_departure_s!r}")
+        if not (0.0 <= self.dcb_headway_s <= 3600.0):
+            raise ConfigError(
+                f"dcb_headway_s must be in [0, 3600] s (0 = no DCB), got {self.dcb_headway_s!r}"
+            )
 
     @property
     def dt_s(self) -> float:
@@ -152,7 +159,18 @@ class Simulator:
         self.step_energy_change_j = np.zeros((num_envs, self.max_aircraft))
         self.began_climb = np.zeros((num_envs, self.max_aircraft), dtype=bool)
         self.antic_factor = np.abs(np.tan(0.5 * np.maximum(net.leg_turn_rad, MIN_TURN_RAD)))
-        self.dep_time_s = np.maximum(net.ac_dep_time_s, self.config.first_departure_s)
+        # the schedule, ground-delayed by DCB when asked; created in order of these times
+        self.dcb_delay_s = np.zeros(net.num_aircraft)
+        if self.config.dcb_headway_s > 0:
+            from quietsky.dcb import ground_delays
+
+            self.dcb_delay_s = ground_delays(
+                net, self.config.dcb_headway_s, self.config.decision_interval_s
+            )
+        due = net.ac_dep_time_s + self.dcb_delay_s
+        self.dep_time_s = np.maximum(due, self.config.first_departure_s)  # per aircraft
+        self.dep_order = np.argsort(self.dep_time_s, kind="stable")  # identity without DCB
+        self.dep_sorted_s = self.dep_time_s[self.dep_order]
         T = self.config.decision_interval_s
         # Pairs that can come within d_los during the next step: closer than this at its start.
         self.step_radius_h_m = sep.los_distance_m + 2.0 * self.tas.max_tas_mps * T + 1.0
@@ -206,7 +224,12 @@ class Simulator:
             raise RuntimeError(f"env {e} has not finished its episode")
         open_ = np.flatnonzero(self.metrics.visit_zone[e] >= 0)
         M.close_passages(self.metrics, np.full(open_.size, e), open_)
-        return M.episode_summary(self.metrics, e, self.net, float(st.t_s[e]), bool(st.truncated[e]))
+        res = M.episode_summary(self.metrics, e, self.net, float(st.t_s[e]), bool(st.truncated[e]))
+        if self.config.dcb_headway_s > 0:
+            from quietsky.dcb import delay_metrics
+
+            res["scalars"].update(delay_metrics(self.dcb_delay_s))
+        return res
 
     # -- the step ------------------------------------------------------------------------------
     def step(self, actions: np.ndarray) -> None:
@@ -534,7 +557,9 @@ class Simulator:
     def _traffic(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Create due departures and release holds; returns the slots that took off."""
         st = self.state
-        e, a = spawn_departures(st, self.dep_time_s, self.net, envs & ~st.finished)
+        e, a = spawn_departures(
+            st, self.dep_sorted_s, self.net, envs & ~st.finished, self.dep_order
+        )
         if e.size:
             self._window = None
         M.clear_slot_metrics(self.metrics, e, a)

@@ -24,10 +24,15 @@ class CapacityError(QuietskyError, RuntimeError):
 
 
 def spawn_departures(
-    state: WorldState, dep_time_s: np.ndarray, net, active_envs: np.ndarray
+    state: WorldState,
+    dep_time_s: np.ndarray,
+    net,
+    active_envs: np.ndarray,
+    order: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Create every departure due in ``active_envs`` [E] bool, lowest free slot first;
-    ``dep_time_s`` [N] (ascending) are the creation times of the schedule's aircraft.
+    ``dep_time_s`` [N] (ascending) are the creation times, the k-th of them aircraft
+    ``order[k]`` of the schedule (default: the schedule's own order).
 
     Returns the slots ``(e, a)`` that were filled.
     """
@@ -51,6 +56,8 @@ def spawn_departures(
     take = rank < n_new[fe]
     e, a = fe[take], fa[take]
     ac = state.next_dep[e] + rank[take]
+    if order is not None:
+        ac = order[ac]
     route = net.ac_route[ac]
     leg = net.route_leg_first[route]
     state.used[e, a] = True
