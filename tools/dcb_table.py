@@ -1,10 +1,12 @@
-"""Ground-delay DCB on South Austin: policies x headways (README "Capacity balancing").
+"""Policies, planners and ground-delay DCB on South Austin (README "Planner" and "Capacity
+balancing").
 
     python tools/dcb_table.py [--episodes 10] [--headways 0,5,10,20] [--out runs/dcb-table]
 
-Runs ``quietsky simulate`` (baselines) and ``quietsky evaluate --greedy`` (shipped policies)
-with ``--dcb H`` for each headway and prints a markdown table of LOS, noise and delay (means
-over the episodes, seed 0).
+For each DCB headway (0 = none): ``quietsky plan`` (MILP and greedy, on the delayed schedule),
+then ``quietsky simulate`` (baselines, plans) and ``quietsky evaluate --greedy`` (shipped
+policies) with ``--dcb H``; prints a markdown table of LOS, noise and delay (means over the
+episodes, seed 0).
 """
 
 from __future__ import annotations
@@ -15,16 +17,29 @@ import subprocess
 import sys
 from pathlib import Path
 
-POLICIES = ("always-climb", "layer-by-route", "climb-avoid", "pretrained:rho=0")
+POLICIES = (
+    "always-climb",
+    "layer-by-route",
+    "climb-avoid",
+    "pretrained:rho=0",
+    "pretrained:rho=0.5",
+    "plan-milp",
+    "plan-greedy",
+)
 COLUMNS = (
     ("clean_los_events", "clean LOS", "{:.1f}"),
     ("paper_los_events", "paper LOS", "{:.1f}"),
     ("clean_median_noise_increase_db", "clean noise, dB", "{:.2f}"),
+    ("paper_median_noise_increase_db", "paper noise, dB", "{:.2f}"),
     ("dcb_delay_total_s", "total delay, s", "{:,.0f}"),
     ("dcb_delay_max_s", "max delay, s", "{:,.0f}"),
-    ("dcb_delayed_flights", "flights delayed", "{:.0f}"),
-    ("episode_duration_s", "episode, s", "{:,.0f}"),
 )
+
+
+def run(cmd: list[str]) -> None:
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode:
+        sys.exit(f"{' '.join(cmd)} failed:\n{res.stderr}")
 
 
 def main() -> int:
@@ -38,28 +53,33 @@ def main() -> int:
         "| policy | DCB headway, s | " + " | ".join(c[1] for c in COLUMNS) + " |",
         "|" + "---|" * (len(COLUMNS) + 2),
     ]
+    n = str(args.episodes)
     for policy in POLICIES:
         for h in args.headways.split(","):
+            dcb = ["--dcb", h] if float(h) > 0 else []
             d = out / policy.replace(":", "-").replace("=", "") / f"dcb{h}"
+            name = policy
+            if policy.startswith("plan-"):
+                plan = d / "plan.json"
+                run(["quietsky", "plan", "--method", policy[5:], "--out", str(plan), *dcb])
+                name = f"plan:{plan}"
             learned = policy.startswith("pretrained:")
             cmd = [
                 "quietsky",
                 "evaluate" if learned else "simulate",
                 "--policy",
-                policy,
+                name,
                 "--episodes",
-                str(args.episodes),
+                n,
                 "--num-envs",
                 str(min(args.episodes, 8)),
                 "--quiet",
                 "--out",
                 str(d),
+                *dcb,
+                *(["--greedy"] if learned else []),
             ]
-            cmd += ["--greedy"] if learned else []
-            cmd += ["--dcb", h] if float(h) > 0 else []
-            res = subprocess.run(cmd, capture_output=True, text=True)
-            if res.returncode:
-                sys.exit(f"{' '.join(cmd)} failed:\n{res.stderr}")
+            run(cmd)
             m = json.loads((d / "summary.json").read_text())["metrics"]
             cells = " | ".join(f.format(m[k]["mean"]) if k in m else "0" for k, _, f in COLUMNS)
             lines.append(f"| {policy} | {h} | {cells} |")

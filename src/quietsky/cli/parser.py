@@ -172,11 +172,41 @@ def _runs(sub, baselines) -> None:
     sim.add_argument(
         "--policy",
         default="always-climb",
-        help=f"baseline ({', '.join(baselines)}; default always-climb), checkpoint path or "
-        "pretrained:rho=R",
+        help=f"baseline ({', '.join(baselines)}; default always-climb), checkpoint path, "
+        "pretrained:rho=R or plan:PLAN.json (quietsky plan)",
     )
     _policy_run_args(sim, episodes=8, num_envs=8)
     sim.set_defaults(func=run.cmd_simulate)
+    pl = sub.add_parser(
+        "plan", help="a static layer assignment with global information (MILP or greedy)"
+    )
+    pl.add_argument("--scenario", default="south-austin", help="built-in name or path")
+    pl.add_argument(
+        "--method", choices=["milp", "greedy"], default="milp", help="solver (default milp)"
+    )
+    pl.add_argument(
+        "--headway",
+        type=A.float_in(0.0, 3600.0),
+        default=None,
+        help="separation window at every node, s (default: 2 x the LOS distance at cruise "
+        "speed, 9.7 s on South Austin)",
+    )
+    pl.add_argument(
+        "--weights",
+        choices=["ones", "ambient"],
+        default="ones",
+        help="zone weights of the noise cost: 1 everywhere, or 1 where the level exceeds the "
+        "zone's ambient (default ones)",
+    )
+    pl.add_argument(
+        "--time-limit",
+        type=A.float_in(0.0, 86_400.0),
+        default=60.0,
+        help="MILP time limit, s (default 60; a plan stopped by it says so)",
+    )
+    _dcb(pl)
+    pl.add_argument("--out", required=True, help="plan file to write (JSON)")
+    pl.set_defaults(func=run.cmd_plan)
     ev = sub.add_parser("evaluate", help="evaluate a checkpoint or a baseline over episodes")
     ev.add_argument(
         "--policy",

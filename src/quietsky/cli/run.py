@@ -81,6 +81,36 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+def cmd_plan(args) -> int:
+    from quietsky.io import atomic_write_text
+    from quietsky.network import build_network
+    from quietsky.planning.plan import make_plan, plan_text
+    from quietsky.scenario import load_scenario
+
+    out = A.out_file(args.out)
+    net = build_network(load_scenario(args.scenario))
+    plan, seconds = make_plan(
+        net, args.method, args.headway, args.weights, args.time_limit, args.dcb or 0.0
+    )
+    atomic_write_text(out, plan_text(plan))
+    counts = [0] * net.num_layers
+    for k in plan["layer"].values():
+        counts[k] += 1
+    print(
+        f"{net.scenario.name} · {args.method} plan · headway {plan['headway_s']:.2f} s · "
+        f"{plan['windows']} windows · {net.num_aircraft} flights"
+        + (f" · after DCB at {args.dcb:g} s" if args.dcb else "")
+    )
+    print(
+        f"  status {plan['status']}; objective {plan['objective']:.2f} (slack {plan['slack']}); "
+        f"solved in {seconds:.2f} s"
+    )
+    shares = ", ".join(f"{ft} ft: {n}" for ft, n in zip(net.scenario.layers_ft, counts))
+    print(f"  flights per layer: {shares}")
+    print(f"  written to {out}; fly it with: quietsky simulate --policy plan:{out}")
+    return 0
+
+
 def cmd_train(args) -> int:
     from tqdm import tqdm
 

@@ -153,6 +153,7 @@ class Observation:
     layer_spacing_ft: float  # smallest gap between layers
     num_layers: int
     remaining_m: np.ndarray | None = None  # [E, A] route left to the destination, m (0 inactive)
+    aircraft: np.ndarray | None = None  # [E, A] schedule index of the slot's aircraft (-1 inactive)
 
 
 @dataclass(frozen=True)
@@ -339,6 +340,7 @@ def build_observation(
         layer_spacing_ft=float(np.diff(layers).min()) if layers.size > 1 else 1.0,
         num_layers=net.num_layers,
         remaining_m=np.where(active, net.route_length_m[st.route] - st.s_m, 0.0),
+        aircraft=np.where(active, st.ac, -1),
     )
 
 

@@ -49,7 +49,7 @@ def resolve_run(
         changes["dcb_headway_s"] = float(dcb_headway_s)
     if rho is not None:
         changes["rho"] = rho
-    if name in BASELINES:
+    if name in BASELINES or name.startswith("plan:"):
         env_config = EnvConfig().with_(**changes)
         net = build_network(load_scenario(env_config.scenario))
         return ResolvedRun(make_policy(name, net), env_config, net, name, False)
@@ -67,7 +67,7 @@ def resolve_run(
     if not path.endswith(".pt"):
         raise ConfigError(
             f"unknown policy {name!r}; expected a checkpoint path (.pt), pretrained:rho=R, "
-            f"climb-if-worth-it[:rho=R,energy=W] or one of {', '.join(BASELINES)}"
+            f"climb-if-worth-it[:rho=R,energy=W], plan:PLAN.json or one of {', '.join(BASELINES)}"
         )
     from quietsky.agent.device import check_device
     from quietsky.agent.policy import load_policy

@@ -1,0 +1,59 @@
+"""Layer-assignment planning time: problem build, greedy and MILP, per network.
+
+    python benchmarks/bench_plan.py [--time-limit 60]
+
+South Austin (136 flights) and generated cities at traffic x10 (1,275 flights, 50 vertiports)
+and x100 (12,750 flights, 200 vertiports), seed 0, default headway (2 x the LOS distance at
+cruise speed); the MILP at the given time limit.
+"""
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from quietsky.bench import machine
+from quietsky.experiments.scaling import generated_scenario
+from quietsky.network import build_network
+from quietsky.planning.problem import build_problem
+from quietsky.planning.solve import solve_greedy, solve_milp
+from quietsky.scenario import load_scenario
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--time-limit", type=float, default=60.0)
+    ap.add_argument("--levels", default="10:50,100:200", help="generated TRAFFIC:VERTIPORTS")
+    args = ap.parse_args()
+    print(f"layer-assignment planning · MILP time limit {args.time_limit:g} s · {machine()}")
+    print(
+        "| network | flights | windows | build, s | greedy, s | greedy slack | MILP, s "
+        "| MILP status | MILP slack | MILP / greedy objective |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---|---:|---:|")
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = [("south-austin", "south-austin")]
+        for level in args.levels.split(","):
+            traffic, vertiports = level.split(":")
+            path = generated_scenario(int(vertiports), float(traffic), 0, Path(tmp))
+            cases.append((f"x{traffic}, {vertiports} vertiports", str(path)))
+        for name, path in cases:
+            net = build_network(load_scenario(path))
+            t0 = time.perf_counter()
+            p = build_problem(net)
+            t1 = time.perf_counter()
+            g = solve_greedy(p)
+            t2 = time.perf_counter()
+            m = solve_milp(p, args.time_limit)
+            t3 = time.perf_counter()
+            print(
+                f"| {name} | {net.num_aircraft:,} | {len(p.windows):,} | {t1 - t0:.2f} "
+                f"| {t2 - t1:.2f} | {g.slack:,} | {t3 - t2:.2f} | {m.status} | {m.slack:,} "
+                f"| {m.objective / g.objective:.3f} |",
+                flush=True,
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

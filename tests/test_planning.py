@@ -1,0 +1,135 @@
+import json
+
+import numpy as np
+import pytest
+
+from quietsky.cli import main
+from quietsky.env.vector import EnvConfig
+from quietsky.errors import ConfigError
+from quietsky.experiments.simulate import run_episodes
+from quietsky.network import build_network
+from quietsky.planning.plan import PlanPolicy, load_plan, make_plan, plan_text
+from quietsky.planning.problem import Problem, build_problem, synthetic_problem, windows_of
+from quietsky.planning.solve import evaluate, solve_greedy, solve_milp
+from quietsky.policies import make_policy
+from quietsky.scenario import load_scenario
+from tests.builders import scenario_toml
+
+
+def test_three_flights_in_one_window_get_three_layers():
+    cost = np.tile(np.linspace(3.0, 1.0, 5), (3, 1))  # the top layer is the cheapest
+    p = Problem(cost, (np.array([0, 1, 2]),), 1000.0, 10.0)
+    for sol in (solve_milp(p), solve_greedy(p)):
+        assert sorted(sol.layer.tolist()) == [2, 3, 4] and sol.slack == 0
+
+
+def test_windows_are_the_runs_within_the_headway():
+    t = np.array([0.0, 5.0, 9.0, 30.0, 31.0, 60.0])
+    ws = windows_of(t, np.arange(6), 10.0)
+    assert [w.tolist() for w in ws] == [[0, 1, 2], [3, 4]]
+
+
+def test_milp_never_worse_than_greedy_and_objectives_check_out(rng):
+    for _ in range(100):
+        p = synthetic_problem(rng, int(rng.integers(3, 15)), 3, int(rng.integers(1, 12)))
+        m, g = solve_milp(p), solve_greedy(p)
+        assert m.status == "optimal"
+        for sol in (m, g):  # the independent check agrees with the solver's report
+            assert evaluate(p, sol.layer) == (pytest.approx(sol.objective), sol.slack)
+        assert m.objective <= g.objective + 1e-6 * abs(g.objective)
+
+
+def test_a_solve_cut_by_the_time_limit_says_so(rng):
+    p = synthetic_problem(rng, 400, 5, 600, size=6)
+    sol = solve_milp(p, time_limit_s=1e-4)
+    assert sol.status == "time_limit"
+    assert evaluate(p, sol.layer) == (pytest.approx(sol.objective), sol.slack)
+
+
+def test_plans_are_byte_identical(sa_net):
+    a, _ = make_plan(sa_net, "milp")
+    b, _ = make_plan(sa_net, "milp")
+    assert plan_text(a) == plan_text(b)
+    assert a["status"] == "optimal" and a["slack"] == 0
+
+
+def test_without_separation_the_plan_flies_like_always_climb(sa_net):
+    plan, _ = make_plan(sa_net, "milp", headway_s=0.0)
+    assert plan["windows"] == 0 and set(plan["layer"].values()) == {sa_net.num_layers - 1}
+    cfg = EnvConfig()
+    climb = run_episodes(sa_net, make_policy("always-climb", sa_net), 1, 0, 1, cfg)
+    path = "plan-top.json"
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / path
+        p.write_text(plan_text(plan))
+        flown = run_episodes(sa_net, PlanPolicy(p, sa_net), 1, 0, 1, cfg)
+    assert flown[0].scalars == climb[0].scalars
+
+
+def three_way_toml() -> str:
+    """Three 20 km routes through one point at 60 degrees, all departing at t = 0: they reach
+    the crossing together, long after their climbs."""
+    ends, links, routes = {}, {}, {}
+    for k, ang in enumerate((0.0, 60.0, 120.0)):
+        c, s = float(np.cos(np.radians(ang))), float(np.sin(np.radians(ang)))
+        a, b = f"A{k}", f"B{k}"
+        ends[a], ends[b] = (-10_000.0 * c, -10_000.0 * s), (10_000.0 * c, 10_000.0 * s)
+        links[a + b] = (a, b, (-9_800.0 * c, -9_800.0 * s), (9_800.0 * c, 9_800.0 * s))
+        routes[a + b] = [a + b]
+    return scenario_toml(ends, links, routes, [(r, 0.0) for r in routes], h_accel=3.5)
+
+
+def test_three_flights_meeting_at_a_node_planned_apart_never_lose_separation(tmp_path):
+    scen = tmp_path / "three-way.toml"
+    scen.write_text(three_way_toml())
+    net = build_network(load_scenario(scen))
+    problem = build_problem(net)
+    # they meet at the crossing (three crossing points, metres apart after the projection)
+    pairs = {tuple(w.tolist()) for w in problem.windows}
+    assert {(0, 1), (0, 2), (1, 2)} <= pairs or (0, 1, 2) in pairs
+    plan, _ = make_plan(net, "milp")
+    assert len(set(plan["layer"].values())) == 3
+    path = tmp_path / "plan.json"
+    path.write_text(plan_text(plan))
+    cfg = EnvConfig(scenario=str(scen))
+    (flown,) = run_episodes(net, PlanPolicy(path, net), 1, 0, 1, cfg)
+    (climb,) = run_episodes(net, make_policy("always-climb", net), 1, 0, 1, cfg)
+    assert climb.scalars["clean_los_events"] > 0
+    assert flown.scalars["clean_los_events"] == 0 and flown.scalars["paper_los_events"] == 0
+
+
+def test_load_plan_names_the_bad_field(sa_net, tmp_path):
+    plan, _ = make_plan(sa_net, "greedy")
+    bad = dict(plan, scenario_sha256="0" * 64)
+    p = tmp_path / "p.json"
+    p.write_text(json.dumps(bad))
+    with pytest.raises(ConfigError, match="scenario_sha256"):
+        load_plan(p, sa_net)
+    short = dict(plan, layer={k: v for k, v in list(plan["layer"].items())[1:]})
+    p.write_text(json.dumps(short))
+    with pytest.raises(ConfigError, match="no layer for aircraft"):
+        load_plan(p, sa_net)
+
+
+def test_cli_plan_then_simulate(tmp_path, capsys):
+    out = tmp_path / "plan.json"
+    assert main(["plan", "--method", "greedy", "--out", str(out)]) == 0
+    assert "status heuristic" in capsys.readouterr().out
+    assert (
+        main(
+            ["simulate", "--policy", f"plan:{out}", "--episodes", "1", "--num-envs", "1", "--quiet"]
+        )
+        == 0
+    )
+    assert f"plan:{out}" in capsys.readouterr().out
+
+
+def test_plan_after_dcb_uses_the_delayed_schedule(sa_net):
+    plain, _ = make_plan(sa_net, "greedy")
+    spaced, _ = make_plan(sa_net, "greedy", dcb_headway_s=10.0)
+    # DCB at 10 s spaces every node passage by more than the 9.7 s planning headway
+    assert plain["windows"] > 0 and spaced["windows"] == 0
+    assert spaced["dcb_headway_s"] == 10.0
