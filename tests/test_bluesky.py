@@ -292,3 +292,21 @@ def test_validate_sim_on_the_second_built_in_scenario(timing):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "validate-sim · lakeside · always-climb" in r.stdout
     assert "all within tolerance" in r.stdout
+
+
+@need
+def test_bluesky_work_directory_is_removed_at_exit():
+    code = (
+        "import contextlib, io\n"
+        "from quietsky.bluesky.session import session\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    s = session(1.0)\n"
+        "assert s.workdir.exists()\n"
+        "print(s.workdir)\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    from pathlib import Path
+
+    workdir = Path(res.stdout.strip().splitlines()[-1])
+    assert workdir.name.startswith("quietsky-bluesky-") and not workdir.exists()

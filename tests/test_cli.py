@@ -133,3 +133,22 @@ def test_an_episode_cut_at_the_time_limit_is_flagged(tmp_path):
     assert "truncated" in (out / "episodes.csv").read_text().splitlines()[0]
     summary = json.loads((out / "summary.json").read_text())  # strict JSON throughout
     json.dumps(summary, allow_nan=False)
+
+
+def test_every_option_has_help_text():
+    import argparse
+
+    from quietsky.cli.parser import build_parser
+
+    missing = []
+
+    def walk(parser, path):
+        for a in parser._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                for name, sub in a.choices.items():
+                    walk(sub, [*path, name])
+            elif a.option_strings and not a.help:
+                missing.append(f"{' '.join(path)} {a.option_strings[0]}")
+
+    walk(build_parser(), [])
+    assert missing == []

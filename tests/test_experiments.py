@@ -57,3 +57,9 @@ def test_stats():
     s = summarize([1.0, 2.0, 3.0, np.nan])
     assert s["n"] == 3 and s["mean"] == 2.0 and s["ci95"] == pytest.approx(4.303 / np.sqrt(3))
     assert summarize([])["n"] == 0
+
+
+def test_identical_values_have_exactly_no_spread():
+    """0.1 seven times: numpy's mean is 1 ulp off and the std 1.5e-17; both print as 0."""
+    s = summarize([0.1] * 7)
+    assert s["mean"] == 0.1 and s["std"] == 0.0 and s["ci95"] == 0.0

@@ -15,8 +15,10 @@ speed, CAS, VNAV off), which is what the spec recommends over stacked commands.
 
 from __future__ import annotations
 
+import atexit
 import os
 import re
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -49,6 +51,9 @@ class BlueSkySession:
         bs = require_bluesky()
         self.bs = bs
         self.workdir = Path(tempfile.mkdtemp(prefix="quietsky-bluesky-"))
+        # BlueSky's work directory (settings, logs, ~16 MB of caches) goes when the process
+        # exits, also after an error or Ctrl-C (not after kill -9)
+        atexit.register(shutil.rmtree, self.workdir, ignore_errors=True)
         self.dt_s = float(dt_s)
         default = Path(bs.__file__).parent / "resources" / "default.cfg"
         text = default.read_text() if default.exists() else ""

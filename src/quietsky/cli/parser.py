@@ -73,7 +73,36 @@ def build_parser() -> argparse.ArgumentParser:
     _studies(sub)
     _viz(sub)
     _bench(sub)
+    _fill_help(p)
     return p
+
+
+#: help of options that many commands share, where a command gives none of its own
+COMMON_HELP = {
+    "scenario": "built-in name (south-austin, lakeside) or path to a scenario .toml "
+    "(default: %(default)s)",
+    "seed": "random seed: one seed gives one result (default: %(default)s)",
+    "quiet": "no progress bar",
+    "greedy": "learned policies: the most likely valid command instead of a sample",
+    "env_preset": "env preset: default, paper, rich, risk or rich-risk (default: %(default)s)",
+    "episodes": "number of episodes (default: %(default)s)",
+    "timing": "default: 4 s decisions with 4 x 1 s substeps; paper: one 4 s step "
+    "(default: %(default)s)",
+    "min_seconds": "timed seconds per configuration (default: %(default)s)",
+    "num_envs": "episodes simulated side by side (default: %(default)s)",
+    "grid_m": "receiver grid spacing, m (default: %(default)s)",
+    "updates": "PPO updates (default: %(default)s)",
+}
+
+
+def _fill_help(parser: argparse.ArgumentParser) -> None:
+    """Give every option without help text its common one (a test checks none is left)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _fill_help(sub)
+        elif action.option_strings and action.help is None and action.dest in COMMON_HELP:
+            action.help = COMMON_HELP[action.dest]
 
 
 def _scenario(sub) -> None:

@@ -88,7 +88,7 @@ def print_summary(title: str, summary: dict, layers_ft, truncated: int = 0, limi
             print("  " + "-" * (w0 + w1 + w2 + 4))
     extra = [
         ("flight time, s", "flight_time_mean_s", ".0f"),
-        ("ground holds", "ground_holds", ".1f"),
+        ("ground holds (count)", "ground_holds", ".1f"),
         ("episode duration, s", "episode_duration_s", ".0f"),
         ("throughput, aircraft/h", "throughput_per_h", ".1f"),
     ]

@@ -66,7 +66,10 @@ def summarize(values: Iterable[float]) -> dict:
             "lo": math.nan,
             "hi": math.nan,
         }
-    mean = float(x.mean())
-    std = float(x.std(ddof=1)) if n > 1 else 0.0
+    if x.min() == x.max():  # identical values: exactly that mean, exactly no spread
+        mean, std = float(x[0]), 0.0  # (x.mean() of equal values can be off by 1 ulp)
+    else:
+        mean = float(x.mean())
+        std = float(x.std(ddof=1))
     half = t975(n - 1) * std / math.sqrt(n) if n > 1 else 0.0
     return {"n": n, "mean": mean, "std": std, "ci95": half, "lo": mean - half, "hi": mean + half}
