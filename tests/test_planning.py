@@ -133,3 +133,62 @@ def test_plan_after_dcb_uses_the_delayed_schedule(sa_net):
     # DCB at 10 s spaces every node passage by more than the 9.7 s planning headway
     assert plain["windows"] > 0 and spaced["windows"] == 0
     assert spaced["dcb_headway_s"] == 10.0
+
+
+def test_receding_horizon_global_and_local(tmp_path):
+    from quietsky.env.vector import VectorEnv
+    from quietsky.planning.receding import RecedingHorizonPolicy
+
+    scen = tmp_path / "three-way.toml"
+    scen.write_text(three_way_toml())
+    net = build_network(load_scenario(scen))
+    cfg = EnvConfig(scenario=str(scen))
+    first = {}
+    for info in ("global", "local"):
+        pol = RecedingHorizonPolicy(net, info=info)
+        env = VectorEnv(cfg, 1, network=net, autoreset=False)
+        pol.bind(env)
+        obs, _ = env.reset()
+        pol.reset(np.ones(1, dtype=bool), [0])
+        # the plan at 120 s: the crossing within the horizon, no level change under way
+        while env.sim.state.t_s[0] <= 120.0:
+            obs, *_ = env.step(pol.act(obs))
+        first[info] = pol.target[0].tolist()
+    # globally the three get three layers; kilometres apart, none hears another: no separation
+    assert len(set(first["global"])) == 3
+    assert first["local"] == [net.num_layers - 1] * 3
+    for name in ("rh-plan", "rh-plan:info=local"):
+        (r,) = run_episodes(net, make_policy(name, net), 1, 0, 1, cfg)
+        assert r.scalars["clean_los_events"] == 0, name
+
+
+def test_receding_horizon_keeps_level_changes_under_way(sa_net):
+    from quietsky.planning.receding import RecedingHorizonPolicy
+
+    class Watch(RecedingHorizonPolicy):
+        checked = 0
+
+        def _plan(self, e):
+            st = self.sim.state
+            fly = np.flatnonzero(st.airborne[e])
+            moving = fly[
+                (st.alt_m[e, fly] != st.target_alt_m[e, fly])
+                & (st.alt_m[e, fly] >= self.net.layers_m[0])
+            ]
+            super()._plan(e)
+            for s in moving:
+                assert self.target[e, st.ac[e, s]] == st.layer[e, s]
+                Watch.checked += 1
+
+    pol = Watch(sa_net, method="greedy")
+    run_episodes(sa_net, pol, 1, 0, 1, EnvConfig())
+    assert Watch.checked > 0
+
+
+def test_receding_horizon_needs_the_world_state(sa_net):
+    from quietsky.planning.receding import RecedingHorizonPolicy
+
+    with pytest.raises(RuntimeError, match="bind"):
+        RecedingHorizonPolicy(sa_net).reset(np.ones(1, dtype=bool), [0])
+    with pytest.raises(ConfigError, match="rh-plan"):
+        make_policy("rh-plan:info=everything", sa_net)

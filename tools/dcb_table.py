@@ -4,7 +4,8 @@ balancing").
     python tools/dcb_table.py [--episodes 10] [--headways 0,5,10,20] [--out runs/dcb-table]
 
 For each DCB headway (0 = none): ``quietsky plan`` (MILP and greedy, on the delayed schedule),
-then ``quietsky simulate`` (baselines, plans) and ``quietsky evaluate --greedy`` (shipped
+then ``quietsky simulate`` (baselines, plans, the receding-horizon planner with global and
+with local information) and ``quietsky evaluate --greedy`` (shipped
 policies) with ``--dcb H``; prints a markdown table of LOS, noise and delay (means over the
 episodes, seed 0).
 """
@@ -25,6 +26,8 @@ POLICIES = (
     "pretrained:rho=0.5",
     "plan-milp",
     "plan-greedy",
+    "rh-plan",
+    "rh-plan:info=local",
 )
 COLUMNS = (
     ("clean_los_events", "clean LOS", "{:.1f}"),

@@ -49,7 +49,7 @@ def resolve_run(
         changes["dcb_headway_s"] = float(dcb_headway_s)
     if rho is not None:
         changes["rho"] = rho
-    if name in BASELINES or name.startswith("plan:"):
+    if name in BASELINES or name.startswith("plan:") or name.split(":")[0] == "rh-plan":
         env_config = EnvConfig().with_(**changes)
         net = build_network(load_scenario(env_config.scenario))
         return ResolvedRun(make_policy(name, net), env_config, net, name, False)

@@ -84,6 +84,8 @@ def _run_processes(net, policy, episodes, seed, num_envs, env_config, on_episode
 
 def _run(env, net, policy, episodes, seed, on_episode, todo) -> list[EpisodeRecord]:
     E = env.num_envs
+    if hasattr(policy, "bind"):  # planners that read the world state (quietsky.planning)
+        policy.bind(env)
     obs, _ = env.reset()
     seeds = episode_seeds(seed, episodes)
     running = np.array(todo[:E])  # episode index per env, -1 when idle

@@ -43,12 +43,16 @@ def make_policy(
         return ClimbAvoid(comm_distance_m=net.scenario.separation.communication_distance_m)
     if name.split(":")[0] == "climb-if-worth-it":
         return parse_climb_if_worth_it(name, net)
+    if name.split(":")[0] == "rh-plan":
+        from quietsky.planning.receding import parse_rh_plan
+
+        return parse_rh_plan(name, net)
     if name.startswith("plan:"):
         from quietsky.planning.plan import PlanPolicy
 
         return PlanPolicy(name[len("plan:") :], net)
     raise ConfigError(
         f"unknown policy {name!r}; expected one of {', '.join(BASELINES)}, "
-        "climb-if-worth-it[:rho=R,energy=W], plan:PLAN.json, a checkpoint (.pt) or "
-        "pretrained:rho=R"
+        "climb-if-worth-it[:rho=R,energy=W], plan:PLAN.json, rh-plan[:method=M,info=I], "
+        "a checkpoint (.pt) or pretrained:rho=R"
     )

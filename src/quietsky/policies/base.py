@@ -6,7 +6,9 @@ A policy maps batched observations to batched actions::
     actions = policy.act(obs)   # obs: quietsky.env.observation.Observation -> int [E, A]
 
 Actions are 0 (descend one layer), 1 (hold), 2 (climb one layer). Values for inactive slots are
-ignored. ``needs_intruders`` tells the runner whether intruder rows must be built.
+ignored. ``needs_intruders`` tells the runner whether intruder rows must be built. A policy
+with global information (the receding-horizon planner) also has ``bind(env)``, which the
+episode runner calls once with the env before the first reset.
 """
 
 from __future__ import annotations

@@ -128,6 +128,8 @@ def record_episode(
 
     cfg = env_config or EnvConfig()
     env = VectorEnv(cfg, 1, network=net, autoreset=False)
+    if hasattr(policy, "bind"):
+        policy.bind(env)
     obs, _ = env.reset()
     policy.reset(np.ones(1, dtype=bool), episode_seeds(seed, 1))
     st = env.sim.state
