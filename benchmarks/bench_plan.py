@@ -52,7 +52,34 @@ def main() -> int:
                 f"| {m.objective / g.objective:.3f} |",
                 flush=True,
             )
+    replan_times(args.time_limit)
     return 0
+
+
+def replan_times(time_limit_s: float) -> None:
+    """Seconds per re-plan of the receding-horizon planner over one South Austin episode."""
+    import numpy as np
+
+    from quietsky.env.vector import EnvConfig
+    from quietsky.experiments.simulate import run_episodes
+    from quietsky.planning.receding import RecedingHorizonPolicy
+
+    net = build_network(load_scenario("south-austin"))
+    print("\n| receding horizon, South Austin | re-plans | mean, s | max, s |")
+    print("|---|---:|---:|---:|")
+
+    class Timed(RecedingHorizonPolicy):
+        def _plan(self, e):
+            t0 = time.perf_counter()
+            super()._plan(e)
+            self.times.append(time.perf_counter() - t0)
+
+    for method in ("milp", "greedy"):
+        pol = Timed(net, method=method, time_limit_s=time_limit_s)
+        pol.times = []
+        run_episodes(net, pol, 1, 0, 1, EnvConfig())
+        t = pol.times
+        print(f"| {method} | {len(t)} | {np.mean(t):.3f} | {np.max(t):.3f} |")
 
 
 if __name__ == "__main__":
