@@ -192,3 +192,14 @@ def test_receding_horizon_needs_the_world_state(sa_net):
         RecedingHorizonPolicy(sa_net).reset(np.ones(1, dtype=bool), [0])
     with pytest.raises(ConfigError, match="rh-plan"):
         make_policy("rh-plan:info=everything", sa_net)
+
+
+def test_energy_weight_pulls_flights_down(sa_net):
+    from quietsky.planning.problem import energy_cost_kwh
+
+    e = energy_cost_kwh(sa_net)
+    assert e[0, 0] == 0.0 and (np.diff(e[0]) > 0).all()  # climbing higher costs more
+    quiet, _ = make_plan(sa_net, "greedy", headway_s=0.0)
+    frugal, _ = make_plan(sa_net, "greedy", headway_s=0.0, energy_weight=1e3)
+    assert set(quiet["layer"].values()) == {sa_net.num_layers - 1}
+    assert set(frugal["layer"].values()) == {0}

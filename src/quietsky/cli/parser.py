@@ -233,6 +233,12 @@ def _runs(sub, baselines) -> None:
         default=60.0,
         help="MILP time limit, s (default 60; a plan stopped by it says so)",
     )
+    pl.add_argument(
+        "--energy-weight",
+        type=A.float_in(0.0, 1e6, lo_open=False),
+        default=0.0,
+        help="weight of the climb energy (kWh) against the noise cost (default 0)",
+    )
     _dcb(pl)
     pl.add_argument("--out", required=True, help="plan file to write (JSON)")
     pl.set_defaults(func=run.cmd_plan)

@@ -90,7 +90,13 @@ def cmd_plan(args) -> int:
     out = A.out_file(args.out)
     net = build_network(load_scenario(args.scenario))
     plan, seconds = make_plan(
-        net, args.method, args.headway, args.weights, args.time_limit, args.dcb or 0.0
+        net,
+        args.method,
+        args.headway,
+        args.weights,
+        args.time_limit,
+        args.dcb or 0.0,
+        energy_weight=args.energy_weight,
     )
     atomic_write_text(out, plan_text(plan))
     counts = [0] * net.num_layers

@@ -30,6 +30,7 @@ def make_plan(
     time_limit_s: float = 60.0,
     dcb_headway_s: float = 0.0,
     decision_interval_s: float = 4.0,
+    energy_weight: float = 0.0,
 ) -> tuple[dict, float]:
     """``(plan, solve seconds)`` for ``net``'s schedule, ground-delayed first by DCB at
     ``dcb_headway_s`` (as the simulator will fly it with ``--dcb``) when that is > 0."""
@@ -43,7 +44,7 @@ def make_plan(
         from quietsky.dcb import ground_delays
 
         sched = sched + ground_delays(net, dcb_headway_s, decision_interval_s)
-    problem = build_problem(net, headway_s, weights, sched)
+    problem = build_problem(net, headway_s, weights, sched, energy_weight)
     t0 = time.perf_counter()
     sol = solve_milp(problem, time_limit_s) if method == "milp" else solve_greedy(problem)
     seconds = time.perf_counter() - t0
@@ -55,6 +56,7 @@ def make_plan(
         "method": method,
         "headway_s": problem.headway_s,
         "dcb_headway_s": float(dcb_headway_s),
+        "energy_weight": float(energy_weight),
         "weights": weights,
         "status": sol.status,
         "objective": sol.objective,

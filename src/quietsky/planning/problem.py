@@ -4,7 +4,9 @@ One binary per (flight, layer). **Noise cost** in energy units: over the zones o
 route, ``sum_z w_z 10^((SEL(layer) - L_ref) / 10)`` with SEL the scenario's NPD curve at the
 layer's height overhead and ``L_ref`` the SEL at the top layer (so a flight at the top costs
 its zone count); zone weights 1 (``weights="ones"``) or 1 only where the SEL exceeds the
-zone's ambient level (``"ambient"``). No energy cost yet (0).
+zone's ambient level (``"ambient"``). **Energy cost**: the battery energy of climbing from the
+first layer to the layer (:func:`quietsky.energy.climb_energy_j`, kWh), weighted by
+``energy_weight`` (kWh count like one unit of noise cost each; default 0).
 
 **Separation as windows**: at every node (:func:`quietsky.dcb.nodes.network_nodes`: the
 vertiports and link crossings), the flights planned to pass within ``headway_s`` of each other
@@ -85,17 +87,31 @@ def windows_of(times: np.ndarray, flights: np.ndarray, headway_s: float) -> list
     return [w for w in out if w.size >= 2]
 
 
+def energy_cost_kwh(net) -> np.ndarray:
+    """[F, L] battery energy (kWh) of climbing from the first layer to each layer."""
+    from quietsky.energy import POWER_PRESETS, climb_energy_j
+
+    power = POWER_PRESETS[net.scenario.performance.power_model]
+    per_layer = climb_energy_j(net.layers_m - net.layers_m[0], power) / 3.6e6
+    return np.broadcast_to(per_layer, (net.num_aircraft, net.num_layers)).copy()
+
+
 def build_problem(
     net,
     headway_s: float | None = None,
     weights: str = "ones",
     sched_s: np.ndarray | None = None,
+    energy_weight: float = 0.0,
 ) -> Problem:
     """The layer-assignment problem of ``net``'s schedule (or ``sched_s``, e.g. delayed)."""
     from quietsky.dcb.nodes import node_passages
 
+    if not energy_weight >= 0:
+        raise ValueError(f"energy_weight must be >= 0, got {energy_weight!r}")
     h = default_headway_s(net) if headway_s is None else float(headway_s)
     cost = noise_cost(net, weights)
+    if energy_weight:
+        cost = cost + energy_weight * energy_cost_kwh(net)
     ptr, node, off = node_passages(net)
     sched = net.ac_dep_time_s if sched_s is None else np.asarray(sched_s, dtype=np.float64)
     flight = np.repeat(np.arange(net.num_aircraft), np.diff(ptr))
