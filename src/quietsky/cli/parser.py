@@ -419,12 +419,24 @@ def _studies(sub) -> None:
         "rho-conditioned policies, learning curves of the hypervolume (~2 h on 2 cores)",
     )
     rp.add_argument(
-        "--episodes",
-        type=A.int_in(1, MAX_EPISODES),
-        help="evaluation episodes per policy (default 100; 20 with --quick)",
+        "--beyond",
+        action="store_true",
+        help="planners and ground-delay DCB against the policies and rules: every policy at "
+        "DCB headways 0, 5, 10, 20 s on --scenario (10 episodes each; ~10 min on 2 cores)",
     )
     rp.add_argument(
-        "--out", help="study directory (default runs/reproduce[-quick|-pretrained|-front])"
+        "--scenario",
+        default="south-austin",
+        help="with --beyond: built-in name or scenario path (default: %(default)s)",
+    )
+    rp.add_argument(
+        "--episodes",
+        type=A.int_in(1, MAX_EPISODES),
+        help="evaluation episodes per policy (default 100; 20 with --quick; 10 with --beyond)",
+    )
+    rp.add_argument(
+        "--out",
+        help="study directory (default runs/reproduce[-quick|-pretrained|-front|-beyond])",
     )
     _backend_args(rp)
     rp.set_defaults(func=study.cmd_reproduce)

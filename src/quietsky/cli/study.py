@@ -113,8 +113,12 @@ def cmd_reproduce(args) -> int:
     from quietsky.experiments import report as R
     from quietsky.experiments.sweep import cells_of
 
-    if sum((args.quick, args.pretrained, args.front)) > 1:
-        raise A.CliError("--quick, --pretrained and --front are different studies; choose one")
+    if sum((args.quick, args.pretrained, args.front, args.beyond)) > 1:
+        raise A.CliError(
+            "--quick, --pretrained, --front and --beyond are different studies; choose one"
+        )
+    if args.beyond:
+        return _reproduce_beyond(args)
     curve = None
     if args.pretrained:
         cfg = R.pretrained_study(args.episodes)
@@ -162,6 +166,28 @@ def cmd_reproduce(args) -> int:
     )
     for c in res["checks"]:
         print(f"  [{'ok' if c.passed else 'FAILED'}] {c.name}: {c.value}")
+    return 0
+
+
+def _reproduce_beyond(args) -> int:
+    from tqdm import tqdm
+
+    from quietsky.experiments.beyond import HEADWAYS, POLICIES, run_beyond
+
+    out = A.out_dir(args.out or "runs/reproduce-beyond")
+    bar = tqdm(
+        total=len(POLICIES) * len(HEADWAYS),
+        unit="run",
+        desc="beyond",
+        disable=args.quiet,
+        file=sys.stderr,
+    )
+    try:
+        run_beyond(out, args.scenario, args.episodes or 10, on_done=lambda r: bar.update(1))
+    finally:
+        bar.close()
+    print((out / "beyond.md").read_text(), end="")
+    print(f"written to {out}/ (beyond.csv, beyond.md, beyond.png, beyond.svg)")
     return 0
 
 
