@@ -51,8 +51,14 @@ def lane(a: str, b: str) -> tuple[tuple[float, float], tuple[float, float]]:
     n = math.hypot(dx, dy)
     ux, uy = dx / n, dy / n
     rx, ry = uy, -ux  # to the right of the direction of flight
-    s = (ax + ux * WAYPOINT_INSET_M + rx * LANE_OFFSET_M, ay + uy * WAYPOINT_INSET_M + ry * LANE_OFFSET_M)
-    e = (bx - ux * WAYPOINT_INSET_M + rx * LANE_OFFSET_M, by - uy * WAYPOINT_INSET_M + ry * LANE_OFFSET_M)
+    s = (
+        ax + ux * WAYPOINT_INSET_M + rx * LANE_OFFSET_M,
+        ay + uy * WAYPOINT_INSET_M + ry * LANE_OFFSET_M,
+    )
+    e = (
+        bx - ux * WAYPOINT_INSET_M + rx * LANE_OFFSET_M,
+        by - uy * WAYPOINT_INSET_M + ry * LANE_OFFSET_M,
+    )
     return s, e
 
 
