@@ -13,7 +13,7 @@ from pathlib import Path
 
 from quietsky.bench import machine
 from quietsky.dcb import delay_metrics, node_passages, ration_by_schedule
-from quietsky.experiments.scaling import generated_scenario
+from quietsky.experiments.scaling import benchmark_networks
 from quietsky.network import build_network
 from quietsky.scenario import load_scenario
 
@@ -29,11 +29,7 @@ def main() -> int:
     )
     print("|---|---:|---:|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
-        cases = [("south-austin", "south-austin")]
-        for traffic, vertiports in ((10.0, 50), (100.0, 200)):
-            path = generated_scenario(vertiports, traffic, 0, Path(tmp))
-            cases.append((f"x{traffic:g}, {vertiports} vertiports", str(path)))
-        for name, path in cases:
+        for name, path in benchmark_networks(((10.0, 50), (100.0, 200)), Path(tmp)):
             net = build_network(load_scenario(path))
             t0 = time.perf_counter()
             ptr, node, off = node_passages(net)

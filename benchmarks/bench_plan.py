@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from quietsky.bench import machine
-from quietsky.experiments.scaling import generated_scenario
+from quietsky.experiments.scaling import benchmark_networks
 from quietsky.network import build_network
 from quietsky.planning.problem import build_problem
 from quietsky.planning.solve import solve_greedy, solve_milp
@@ -32,12 +32,8 @@ def main() -> int:
     )
     print("|---|---:|---:|---:|---:|---:|---:|---|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
-        cases = [("south-austin", "south-austin")]
-        for level in args.levels.split(","):
-            traffic, vertiports = level.split(":")
-            path = generated_scenario(int(vertiports), float(traffic), 0, Path(tmp))
-            cases.append((f"x{traffic}, {vertiports} vertiports", str(path)))
-        for name, path in cases:
+        levels = [level.split(":") for level in args.levels.split(",")]
+        for name, path in benchmark_networks(levels, Path(tmp)):
             net = build_network(load_scenario(path))
             t0 = time.perf_counter()
             p = build_problem(net)

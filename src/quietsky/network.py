@@ -187,6 +187,10 @@ def build_network(scenario: Scenario) -> Network:
     legs = _route_legs(sc, link_start, link_end)
     spacing = float(10.0 ** np.ceil(np.log10(legs["route_length"].max() + 1.0)) * 10.0)
     leg_key = legs["leg_route"] * spacing + legs["leg_s0"]
+    # the distinct segments routes are made of: every pairwise table is built over them
+    legs["seg"], legs["seg_start"], legs["seg_end"] = unique_segments(
+        legs["leg_start"], legs["leg_end"]
+    )
     zb = _zone_tables(sc, legs, vport_xy, radius, spacing)
     paths = _path_tables(legs)
 
@@ -305,7 +309,7 @@ def _zone_tables(
       the route starts outside every circle), and kept while crossing the next circle.
     """
     V = len(radius)
-    seg, seg_start, seg_end = unique_segments(legs["leg_start"], legs["leg_end"])
+    seg, seg_start = legs["seg"], legs["seg_start"]
     first_leg = np.zeros(len(seg_start), dtype=np.int64)
     first_leg[seg[::-1]] = np.arange(len(seg))[::-1]  # a leg flying each segment
     cross = segment_circle_crossings(
@@ -402,7 +406,7 @@ def _path_tables(legs: dict) -> dict:
     padded = np.full((R, kmax, 2, 2), np.nan)
     padded[valid, 0] = legs["leg_start"][g[valid]]
     padded[valid, 1] = legs["leg_end"][g[valid]]
-    leg_seg, seg_start, seg_end = unique_segments(legs["leg_start"], legs["leg_end"])
+    leg_seg, seg_start, seg_end = legs["seg"], legs["seg_start"], legs["seg_end"]
     u, v = segment_pairs(seg_start, seg_end)
     bits = hit_bits(len(seg_start), u, v)
     return {

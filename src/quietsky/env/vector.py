@@ -183,9 +183,9 @@ class EnvConfig:
             )
         if not self.lambda_sep >= 0:
             raise ConfigError(f"lambda_sep must be >= 0, got {self.lambda_sep!r}")
-        dcb = self.dcb_headway_s
-        if isinstance(dcb, bool) or not isinstance(dcb, (int, float)) or not 0 <= dcb <= 3600:
-            raise ConfigError(f"dcb_headway_s must be in [0, 3600] s (0: no DCB), got {dcb!r}")
+        if isinstance(self.dcb_headway_s, bool) or not isinstance(self.dcb_headway_s, (int, float)):
+            raise ConfigError(f"dcb_headway_s must be a number, got {self.dcb_headway_s!r}")
+        self.sim  # validates dcb_headway_s (SimConfig)  # noqa: B018
 
     @property
     def observation(self) -> ObservationConfig:

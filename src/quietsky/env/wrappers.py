@@ -34,6 +34,32 @@ HOLD_ONLY = np.array([0, 1, 0], dtype=np.int8)
 INFO_KEYS = ("reward_noise", "reward_separation", "reward_energy", "n_same")
 
 
+class _SeededSpaces:
+    """A wrapper's observation spaces, made on first use and seeded from the last reset seed
+    like the base env's (:func:`~quietsky.env.parallel.agent_space_seed`)."""
+
+    def __init__(self, possible_agents: list[str]) -> None:
+        self._index = {a: k for k, a in enumerate(possible_agents)}
+        self._spaces: dict[str, spaces.Space] = {}
+        self._seed: int | None = None
+
+    def get(self, agent: str, make) -> spaces.Space:
+        if agent not in self._spaces:
+            self._spaces[agent] = make()
+            self._seed_one(agent)
+        return self._spaces[agent]
+
+    def reseed(self, seed: int | None) -> None:
+        if seed is not None:
+            self._seed = int(seed)
+            for agent in self._spaces:
+                self._seed_one(agent)
+
+    def _seed_one(self, agent: str) -> None:
+        if self._seed is not None:
+            self._spaces[agent].seed(agent_space_seed(self._seed, self._index[agent], 1))
+
+
 class FixedRoster(ParallelEnv):
     """Every possible agent present from ``reset`` to the end of the episode (module doc)."""
 
@@ -43,28 +69,21 @@ class FixedRoster(ParallelEnv):
         self.metadata = {**env.metadata, "name": f"{env.metadata['name']}_fixed_roster"}
         self.render_mode = None
         self.agents: list[str] = []
-        self._index = {a: k for k, a in enumerate(self.possible_agents)}
-        self._obs_spaces: dict[str, spaces.Dict] = {}
-        self._seed: int | None = None
+        self._spaces = _SeededSpaces(self.possible_agents)
 
     def observation_space(self, agent: str) -> spaces.Space:
-        if agent not in self._obs_spaces:
+        def make():
             inner = self.env.observation_space(agent)
-            space = spaces.Dict({**inner.spaces, "active": spaces.MultiBinary(1)})
-            if self._seed is not None:
-                space.seed(agent_space_seed(self._seed, self._index[agent], 1))
-            self._obs_spaces[agent] = space
-        return self._obs_spaces[agent]
+            return spaces.Dict({**inner.spaces, "active": spaces.MultiBinary(1)})
+
+        return self._spaces.get(agent, make)
 
     def action_space(self, agent: str) -> spaces.Space:
         return self.env.action_space(agent)
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         obs, _ = self.env.reset(seed=seed, options=options)
-        if seed is not None:
-            self._seed = int(seed)
-            for agent, space in self._obs_spaces.items():
-                space.seed(agent_space_seed(self._seed, self._index[agent], 1))
+        self._spaces.reseed(seed)
         self.agents = list(self.possible_agents)
         return self._full(obs), {a: self._info(a in obs, False, {}) for a in self.agents}
 
@@ -128,8 +147,7 @@ class FlatObservation(ParallelEnv):
         self.possible_agents = list(env.possible_agents)
         self.metadata = {**env.metadata, "name": f"{env.metadata['name']}_flat"}
         self.render_mode = None
-        self._spaces: dict[str, spaces.Box] = {}
-        self._seed: int | None = None
+        self._spaces = _SeededSpaces(self.possible_agents)
         first = env.observation_space(self.possible_agents[0])
         self.slices: dict[str, slice] = {}
         at = 0
@@ -143,26 +161,19 @@ class FlatObservation(ParallelEnv):
         return self.env.agents
 
     def observation_space(self, agent: str) -> spaces.Space:
-        if agent not in self._spaces:
+        def make():
             flat = spaces.flatten_space(self.env.observation_space(agent))
-            self._spaces[agent] = spaces.Box(
-                flat.low.astype(np.float32), flat.high.astype(np.float32), dtype=np.float32
-            )
-            if self._seed is not None:
-                self._spaces[agent].seed(
-                    agent_space_seed(self._seed, self.possible_agents.index(agent), 1)
-                )
-        return self._spaces[agent]
+            low, high = flat.low.astype(np.float32), flat.high.astype(np.float32)
+            return spaces.Box(low, high, dtype=np.float32)
+
+        return self._spaces.get(agent, make)
 
     def action_space(self, agent: str) -> spaces.Space:
         return self.env.action_space(agent)
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         obs, infos = self.env.reset(seed=seed, options=options)
-        if seed is not None:
-            self._seed = int(seed)
-            for agent, space in self._spaces.items():
-                space.seed(agent_space_seed(self._seed, self.possible_agents.index(agent), 1))
+        self._spaces.reseed(seed)
         return self._flat(obs), infos
 
     def step(self, actions: dict):

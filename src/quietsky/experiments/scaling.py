@@ -41,6 +41,16 @@ def generated_scenario(vertiports: int, traffic: float, seed: int, directory: Pa
     return path
 
 
+def benchmark_networks(levels, directory: Path, seed: int = 0):
+    """``(label, scenario path)``: South Austin, then the generated city of each
+    ``(traffic, vertiports)`` level written into ``directory`` (the planning benchmarks)."""
+    cases = [("south-austin", "south-austin")]
+    for traffic, vertiports in levels:
+        path = generated_scenario(int(vertiports), float(traffic), seed, Path(directory))
+        cases.append((f"x{float(traffic):g}, {int(vertiports)} vertiports", str(path)))
+    return cases
+
+
 def fit_exponent(x, y) -> float:
     """Least-squares slope of ``log y`` on ``log x`` (positive values); NaN with fewer than
     two distinct x."""

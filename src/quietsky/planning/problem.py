@@ -96,6 +96,17 @@ def energy_cost_kwh(net) -> np.ndarray:
     return np.broadcast_to(per_layer, (net.num_aircraft, net.num_layers)).copy()
 
 
+def node_windows(
+    node: np.ndarray, time_s: np.ndarray, flight: np.ndarray, headway_s: float
+) -> list[np.ndarray]:
+    """The windows of every node of a passage table (``node``, ``time_s``, ``flight`` [M])."""
+    windows: list[np.ndarray] = []
+    for v in np.unique(node):
+        sel = node == v
+        windows += windows_of(time_s[sel], flight[sel], headway_s)
+    return windows
+
+
 def build_problem(
     net,
     headway_s: float | None = None,
@@ -115,11 +126,7 @@ def build_problem(
     ptr, node, off = node_passages(net)
     sched = net.ac_dep_time_s if sched_s is None else np.asarray(sched_s, dtype=np.float64)
     flight = np.repeat(np.arange(net.num_aircraft), np.diff(ptr))
-    t = sched[flight] + off
-    windows: list[np.ndarray] = []
-    for v in np.unique(node):
-        sel = node == v
-        windows += windows_of(t[sel], flight[sel], h)
+    windows = node_windows(node, sched[flight] + off, flight, h)
     penalty = 1000.0 * float(cost.max(initial=1.0))
     return Problem(cost, tuple(windows), penalty, h)
 

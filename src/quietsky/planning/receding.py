@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from quietsky.errors import ConfigError
-from quietsky.planning.problem import Problem, default_headway_s, noise_cost, windows_of
+from quietsky.planning.problem import Problem, default_headway_s, node_windows, noise_cost
 from quietsky.policies.base import CLIMB, DESCEND, HOLD
 from quietsky.units import KT_TO_MPS
 
@@ -145,10 +145,7 @@ class RecedingHorizonPolicy:
             pn += self.route_node[r][ahead][keep].tolist()
             pt += times[keep].tolist()
         pf_a, pn_a, pt_a = np.array(pf, dtype=np.int64), np.array(pn), np.array(pt)
-        windows: list[np.ndarray] = []
-        for v in np.unique(pn_a):
-            sel = pn_a == v
-            windows += windows_of(pt_a[sel], pf_a[sel], self.headway_s)
+        windows = node_windows(pn_a, pt_a, pf_a, self.headway_s)
         if self.info == "local" and windows:
             d = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))
             i, j = np.nonzero(np.triu(d < self.comm_m, 1))
