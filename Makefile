@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install -q -c constraints.txt
 ALL_EXTRAS := test,bluesky,ray,torchrl,supersuit,dev
 
-.PHONY: install install-run demo test test-all test-latest test-compat test-wheel lock lint bench clean
+.PHONY: install install-run install-rllib demo test test-slow test-rllib lock-rllib test-all test-latest test-compat test-wheel lock lint bench clean
 
 $(PY):
 	python3 -m venv $(VENV)
@@ -37,6 +37,37 @@ test-wheel: $(PY)
 	build/wheel-venv/bin/python -m pip install -q -c constraints.txt build/wheel/*.whl
 	cd /tmp && $(CURDIR)/build/wheel-venv/bin/quietsky simulate --episodes 1 --num-envs 1 --quiet --out $(CURDIR)/build/wheel-run
 	cd /tmp && $(CURDIR)/build/wheel-venv/bin/quietsky pretrained list
+
+# The tests too long for the default suite (whole South Austin CLI runs, BlueSky cross-validation,
+# sweeps, kills, property tests over generated scenarios); CI runs them after `make test`.
+test-slow: install
+	$(PY) -m pytest -m slow
+
+# The RLlib recipe in its own venv: ray[rllib] 2.61 pins gymnasium==1.2.2 while constraints.txt
+# pins 1.4.0, so it has its own lock (constraints-rllib.txt). Runs quietsky's env tests under that
+# gymnasium (slow ones included) and the recipe's test.
+RLLIB_VENV := .venv-rllib
+RLLIB_PY := $(RLLIB_VENV)/bin/python
+
+$(RLLIB_PY):
+	python3 -m venv $(RLLIB_VENV)
+
+install-rllib: $(RLLIB_PY)
+	$(RLLIB_PY) -m pip install -q -c constraints-rllib.txt -e ".[test,rllib]"
+
+test-rllib: install-rllib
+	$(RLLIB_PY) -m pytest -m "slow or not slow" tests/test_env_gym.py tests/test_env_wrappers.py \
+		tests/test_env_parallel.py tests/test_interop_rllib.py
+
+# Refresh constraints-rllib.txt: constraints.txt's pins with RLlib's gymnasium, then freeze.
+lock-rllib:
+	rm -rf .venv-rllib-lock && python3 -m venv .venv-rllib-lock && mkdir -p build
+	sed 's/^gymnasium==.*/gymnasium==1.2.2/' constraints.txt > build/constraints-rllib.in
+	.venv-rllib-lock/bin/python -m pip install -q -c build/constraints-rllib.in -e ".[test,rllib]"
+	{ sed -n '1,6p' constraints-rllib.txt; \
+	  .venv-rllib-lock/bin/python -m pip freeze --exclude-editable | sed 's/^torch==.*/torch==2.13.0/'; \
+	} > constraints-rllib.txt.tmp && mv constraints-rllib.txt.tmp constraints-rllib.txt
+	rm -rf .venv-rllib-lock
 
 test-all: install
 	$(PY) -m pytest -m "slow or not slow"
@@ -77,5 +108,5 @@ bench: install
 		$(VENV)/bin/quietsky bench noise-map && $(VENV)/bin/quietsky bench sim --vs-bluesky
 
 clean:
-	rm -rf $(VENV) .venv-latest .venv-compat .venv-lock build dist src/*.egg-info .pytest_cache \
+	rm -rf $(VENV) .venv-latest .venv-compat .venv-lock .venv-rllib build dist src/*.egg-info .pytest_cache \
 		.ruff_cache

@@ -84,6 +84,7 @@ def test_same_seed_same_weights(crossing, tmp_path):
     assert not all(torch.equal(wa[k], wc[k]) for k in wa)
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill_gives_identical_weights(crossing, tmp_path):
     args = [
         "train",
@@ -190,6 +191,7 @@ def test_loading_never_executes_code(tmp_path):
 # -- CLI -------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_cli_train_and_evaluate(crossing, tmp_path):
     out = tmp_path / "cli"
     p = subprocess.run(

@@ -39,6 +39,7 @@ def sess():
 
 
 @need
+@pytest.mark.slow
 def test_exported_south_austin_loads_and_creates_all_aircraft(sess, sa_net, tmp_path):
     from quietsky.bluesky.export import export_scenario
 
@@ -80,6 +81,7 @@ def test_unknown_and_rejected_commands_are_reported(sess):
 
 @need
 @pytest.mark.parametrize("policy", ["always-climb", "layer-by-route"])
+@pytest.mark.slow
 def test_validate_sim_within_tolerances(sess, sa_net, policy):
     from quietsky.bluesky.validate import compare_episode, comparison_rows, format_rows
     from quietsky.policies import make_policy
@@ -107,6 +109,7 @@ def test_one_bluesky_per_process(sess, sa_net):
 
 
 @need
+@pytest.mark.slow
 def test_several_envs_run_as_processes_with_identical_results(tmp_path):
     from quietsky.env.vector import EnvConfig
     from quietsky.experiments.simulate import run_episodes
@@ -123,6 +126,7 @@ def test_several_envs_run_as_processes_with_identical_results(tmp_path):
 
 
 @need
+@pytest.mark.slow
 def test_learned_policy_runs_in_bluesky_end_to_end(tmp_path, tiny_checkpoint):
     q = quietsky_cmd()
     res = {}
@@ -216,6 +220,7 @@ def test_export_replays_a_recorded_episode(sess, tmp_path):
 
 
 @need
+@pytest.mark.slow
 def test_validate_sim_paper_timing_within_tolerances():
     # the paper timing against BlueSky in paper mode (4 s steps: its own process), for a
     # baseline and a shipped learned policy
@@ -280,6 +285,7 @@ def test_bluesky_flies_the_scenarios_vertical_speed(sess, tmp_path):
 
 @need
 @pytest.mark.parametrize("timing", ["default", "paper"])
+@pytest.mark.slow
 def test_validate_sim_on_the_second_built_in_scenario(timing):
     # 80 kt, 800-2300 ft, 120 m LOS: BlueSky flies the scenario's aircraft, not South Austin's
     r = subprocess.run(
@@ -295,6 +301,7 @@ def test_validate_sim_on_the_second_built_in_scenario(timing):
 
 
 @need
+@pytest.mark.slow
 def test_bluesky_work_directory_is_removed_at_exit():
     code = (
         "import contextlib, io\n"

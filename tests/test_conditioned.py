@@ -54,6 +54,7 @@ def test_bad_rho_ranges(crossing):
         make(ENV_ID, scenario=crossing, rho_input=True, rho_range=(0.5, 1.5))
 
 
+@pytest.mark.slow
 def test_train_a_range_and_evaluate_at_any_rho(crossing, tmp_path):
     q = quietsky_cmd()
     run = tmp_path / "cond"
@@ -79,6 +80,7 @@ def test_train_a_range_and_evaluate_at_any_rho(crossing, tmp_path):
     assert bad.returncode == 2 and "LO < HI" in bad.stderr
 
 
+@pytest.mark.slow
 def test_a_conditioned_study_cell(crossing, tmp_path):
     cfg = SweepConfig(
         rhos=(0.0, 0.5, 1.0), seeds=1, scenario=crossing, train_updates=1, eval_episodes=2,

@@ -11,6 +11,7 @@ def lakeside():
 
 
 @pytest.mark.parametrize("wrap", [FixedRoster, lambda e: FlatObservation(FixedRoster(e))])
+@pytest.mark.slow
 def test_wrappers_pass_pettingzoos_api_and_seed_tests(wrap):
     parallel_api_test(wrap(lakeside()), num_cycles=300)
     parallel_seed_test(lambda: wrap(lakeside()))

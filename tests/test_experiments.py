@@ -9,6 +9,7 @@ from quietsky.experiments.stats import summarize, t975
 from quietsky.policies import make_policy
 
 
+@pytest.mark.slow
 def test_episode_results_do_not_depend_on_num_envs(sa_net):
     a = run_episodes(sa_net, make_policy("random", sa_net), 3, seed=11, num_envs=1)
     b = run_episodes(sa_net, make_policy("random", sa_net), 3, seed=11, num_envs=2)

@@ -71,6 +71,7 @@ def uninterrupted(crossing_path, tmp_path_factory):
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc (Linux)")
+@pytest.mark.slow
 def test_killed_driver_leaves_no_workers_and_the_rerun_stores_the_same_results(
     crossing_path, uninterrupted, tmp_path
 ):
@@ -119,6 +120,7 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
+@pytest.mark.slow
 def test_a_second_sweep_into_a_running_ones_directory_is_refused(crossing_path, tmp_path):
     from quietsky.errors import LockError
     from quietsky.experiments.sweep import SweepConfig, run_sweep

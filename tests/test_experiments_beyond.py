@@ -1,7 +1,10 @@
+import pytest
+
 from quietsky.cli import main
 from quietsky.experiments.beyond import run_beyond
 
 
+@pytest.mark.slow
 def test_beyond_grid_writes_table_and_figure(tmp_path):
     rows = run_beyond(
         tmp_path, episodes=1, headways=(0.0, 10.0), policies=("always-climb", "plan-greedy")

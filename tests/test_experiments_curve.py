@@ -44,6 +44,7 @@ def test_snapshot_interval_must_be_a_multiple_of_the_evaluation_interval(tmp_pat
     assert not (tmp_path / "r" / "last.pt").exists()
 
 
+@pytest.mark.slow
 def test_a_snapshot_is_the_best_policy_of_a_shorter_run(tmp_path, crossing):
     """The curve's premise: nothing in a run depends on its budget, so the snapshot after
     10 of 20 updates holds the weights that a 10-update run selects as best.pt."""
@@ -71,6 +72,7 @@ def swept(tmp_path_factory, crossing):
     return cfg, out
 
 
+@pytest.mark.slow
 def test_the_curve_at_the_final_update_is_the_sweeps_front(swept):
     cfg, tmp_path = swept
     res = run_curve(tmp_path, episodes=2, workers=1)
@@ -107,6 +109,7 @@ def test_a_sweep_without_snapshots_has_no_curve(tmp_path, crossing):
         run_curve(tmp_path, episodes=1)
 
 
+@pytest.mark.slow
 def test_the_front_study_reports_its_learning_curves(swept):
     from quietsky.experiments.report import FRONT, FRONT_CURVE_UPDATES, reproduce
 

@@ -58,6 +58,7 @@ def check_outputs(out, cfg):
     return res
 
 
+@pytest.mark.slow
 def test_tiny_sweep_local(scenario, tmp_path):
     cfg = tiny(scenario)
     run_sweep(cfg, tmp_path, backend="local", workers=2)
@@ -73,6 +74,7 @@ def test_tiny_sweep_local(scenario, tmp_path):
     assert mtimes == {p: p.stat().st_mtime_ns for p in tmp_path.rglob("eval-*.json")}
 
 
+@pytest.mark.slow
 def test_tiny_sweep_ray(scenario, tmp_path):
     pytest.importorskip("ray")
     cfg = tiny(scenario)
@@ -80,6 +82,7 @@ def test_tiny_sweep_ray(scenario, tmp_path):
     check_outputs(tmp_path, cfg)
 
 
+@pytest.mark.slow
 def test_sweep_directory_must_match(scenario, tmp_path):
     cfg = SweepConfig(
         rhos=(0.0,),

@@ -9,6 +9,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_torchrl_ppo_recipe_trains():
     pytest.importorskip("torchrl")
     res = subprocess.run(

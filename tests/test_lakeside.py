@@ -112,6 +112,7 @@ def run_cli(*args, timeout=300):
     return r.stdout
 
 
+@pytest.mark.slow
 def test_every_cli_path_runs_on_lakeside(tmp_path):
     out = run_cli("scenario", "show", "lakeside")
     assert "4: 800, 1300, 1800, 2300 ft" in out

@@ -43,6 +43,7 @@ def test_lock_is_exclusive_across_processes_and_reentrant_within_one(tmp_path):
     assert (tmp_path / LOCK_NAME).read_text() == ""  # released: no holder recorded
 
 
+@pytest.mark.slow
 def test_two_trainings_into_one_directory(crossing_path, tmp_path):
     out = tmp_path / "S"
     first = subprocess.Popen(

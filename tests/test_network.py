@@ -56,6 +56,7 @@ def slow_zone(net, r, s):
     return vp, clean, paper
 
 
+@pytest.mark.slow
 def test_zone_tables_match_slow_reference(sa_net, rng):
     net = sa_net
     for _ in range(25):

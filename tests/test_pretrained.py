@@ -34,6 +34,7 @@ def test_every_rho_is_shipped_with_its_recipe():
 
 @pytest.mark.parametrize("rho", [0.0, 0.5, 1.0])
 @pytest.mark.parametrize("mode", ["greedy", "sampled"])
+@pytest.mark.slow
 def test_evaluation_reproduces_the_recorded_one(sa_net, rho, mode, one_thread):
     from quietsky.agent.policy import load_policy
 
@@ -72,6 +73,7 @@ def test_bad_pretrained_names(sa_net):
     assert make_policy("pretrained:rho=0.3", sa_net).needs_intruders
 
 
+@pytest.mark.slow
 def test_a_sweep_of_the_shipped_policies_reproduces_their_recorded_episodes(tmp_path, one_thread):
     """``quietsky sweep --pretrained`` / ``reproduce --pretrained``: plots without training."""
     import dataclasses
@@ -98,6 +100,7 @@ def test_a_sweep_of_the_shipped_policies_reproduces_their_recorded_episodes(tmp_
     assert not any(cells.glob("*/last.pt"))  # nothing was trained
 
 
+@pytest.mark.slow
 def test_pretrained_sweeps_refuse_what_is_not_shipped():
     from quietsky.experiments.sweep import SweepConfig, SweepError
 
@@ -120,6 +123,7 @@ def test_pretrained_sweeps_refuse_what_is_not_shipped():
         assert p.returncode == 2 and match in p.stderr, (args, p.stderr)
 
 
+@pytest.mark.slow
 def test_the_conditioned_policy_is_shipped_and_flies_at_any_rho(sa_net, one_thread):
     """pretrained:conditioned: one policy whose behaviour follows the rho it is given."""
     from quietsky.experiments.resolve import resolve_run

@@ -9,6 +9,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -114,6 +115,7 @@ def scenarios(draw):
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenarios())
+@pytest.mark.slow
 def test_every_valid_scenario_runs_every_command_core(tmp_path_factory, text):
     tmp = tmp_path_factory.mktemp("gen")
     path = tmp / "generated.toml"

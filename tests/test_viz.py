@@ -122,6 +122,7 @@ def _check_replay(stem, scenario: str, aircraft: int, min_gif_bytes: int) -> Non
     assert traj.los_step.size > 0
 
 
+@pytest.mark.slow
 def test_replay_writes_gif_html_and_trajectory(city_replay):
     _check_replay(city_replay, "test", 24, 10_000)
 
@@ -152,6 +153,7 @@ def _chromium(args, tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_html_replay_loads_and_draws_in_headless_chromium(city_replay, tmp_path):
     if CHROMIUM is None:
         if REQUIRE_BROWSER:

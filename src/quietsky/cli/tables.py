@@ -30,6 +30,18 @@ def scenario_summary(sc, net) -> list[tuple[str, str]]:
             "aircraft type",
             f"{sc.performance.aircraft_type}, {sc.performance.cruise_cas_kt:g} kt CAS",
         ),
+        (
+            "vertical",
+            f"{sc.performance.max_vertical_speed_mps:g} m/s max, "
+            f"{sc.performance.vertical_accel_mps2:g} m/s² acceleration; bank "
+            f"{sc.performance.bank_deg:g}°",
+        ),
+        (
+            "separation",
+            f"LOS {sc.separation.los_distance_m:g} m, communication "
+            f"{sc.separation.communication_distance_m:g} m, ground hold "
+            f"{sc.separation.ground_hold_distance_m:g} m, goal {sc.separation.goal_distance_m:g} m",
+        ),
         ("sha256", sc.content_hash()),
     ]
 

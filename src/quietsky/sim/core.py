@@ -154,6 +154,16 @@ class Simulator:
         self.d_los_m = sep.los_distance_m
         self.tan_bank = float(np.tan(np.radians(perf.bank_deg)))
         self.power = POWER_PRESETS[perf.power_model]
+        # a cruising slot (level at its layer, at the layer's TAS, the whole step) spends the
+        # same energy every step: (total, change) per layer, from the same function
+        full_s = self.config.dt_s * self.config.substeps
+        self.layer_step_energy_j = step_energy_j(
+            self.layer_tas_mps,
+            net.layers_m,
+            net.layers_m,
+            np.full(net.num_layers, full_s),
+            self.power,
+        )
         # the last step's battery energy above level flight and climbs begun, per slot (read by
         # the reward right after the step; not part of the saved state)
         self.step_energy_change_j = np.zeros((num_envs, self.max_aircraft))
@@ -384,9 +394,22 @@ class Simulator:
         if e.size == 0:
             return
         st, ms = self.state, self.metrics
-        speed = 0.5 * (st.gs_mps[e, a] + mo.gs_mps[e, a])
-        flown = (mo.k_last[e, a] + 1) * mo.dt_s
-        total, change = step_energy_j(speed, mo.alt0_m[e, a], mo.alt_m[e, a], flown, self.power)
+        # cruising slots that flew the whole step read the per-layer table (the same numbers:
+        # mean speed and altitude of a step at constant speed and altitude are those constants)
+        table = (mo.row[e, a] < 0) & (mo.k_last[e, a] == mo.substeps - 1)
+        total = np.empty(e.size)
+        change = np.empty(e.size)
+        layer = st.layer[e[table], a[table]]
+        total[table] = self.layer_step_energy_j[0][layer]
+        change[table] = self.layer_step_energy_j[1][layer]
+        o = np.flatnonzero(~table)
+        if o.size:
+            eo, ao = e[o], a[o]
+            speed = 0.5 * (st.gs_mps[eo, ao] + mo.gs_mps[eo, ao])
+            flown = (mo.k_last[eo, ao] + 1) * mo.dt_s
+            total[o], change[o] = step_energy_j(
+                speed, mo.alt0_m[eo, ao], mo.alt_m[eo, ao], flown, self.power
+            )
         ac = st.ac[e, a]  # one slot per aircraft: (e, ac) pairs are unique
         ms.energy_j[e, ac] += total
         ms.energy_change_j[e, ac] += change
