@@ -32,6 +32,22 @@ def files(tmp_path_factory, crossing_path):
     (d / "bad.pt").write_bytes(b"\x00" * 100)
     late = re.sub(r"time_s = [0-9.]+", "time_s = 999999.0", crossing_path.read_text())
     (d / "late.toml").write_text(late)
+    # damaged sweep directories (what a crash, a disk or an editor can leave)
+    for name, files in {
+        "sw-garbage": {"sweep.json": "garbage{"},
+        "sw-started": {"sweep.json": "{}", "cells/x": ""},
+        "sw-junk-results": {"sweep.json": "{}", "results.csv": "x,y\n", "zones.csv.gz": ""},
+        "sw-cut-zones": {
+            "sweep.json": "{}",
+            "results.csv": "policy,rho,seed,episode\nrandom,,0,0\n",
+            "zones.csv.gz": "\x1f\x8b\x08\x00",
+        },
+    }.items():
+        for rel, text in files.items():
+            (d / name / rel).parent.mkdir(parents=True, exist_ok=True)
+            (d / name / rel).write_text(text)
+    (d / "best-only").mkdir()
+    (d / "best-only" / "best.pt").write_bytes(b"\x00")
     return d
 
 
@@ -74,6 +90,16 @@ def cases(d, crossing):
         (["train", "--rho", "0", "--updates", "1", "--out", f, "--scenario", s], "--out"),
         (["train", "--rho", "0", "--updates", "1", "--threads", "-2"], "argument --threads"),
         (["train", "--rho", "0", "--updates", "1", "--scenario", "nowhere.toml"], "file not found"),
+        (
+            ["train", "--rho", "0", "--updates", "1", "--scenario", s, "--resume"]
+            + ["--out", str(d / "best-only")],
+            "no last.pt to resume from",
+        ),
+        (
+            ["train", "--rho", "0", "--updates", "1", "--scenario", str(d / "late.toml")]
+            + ["--out", str(d / "tr-late")],
+            "no flight departs within",
+        ),
         # sweep / reproduce / plot / pretrained
         (["sweep", "--rho", "0:1:1e-7"], "more than the limit"),
         (["sweep", "--rho", "0:1"], "expected start:stop:step"),
@@ -90,7 +116,14 @@ def cases(d, crossing):
         (["reproduce", "--quick", "--pretrained"], "choose one"),
         (["reproduce", "--episodes", "-3"], "argument --episodes"),
         (["plot", str(d / "no-sweep")], "not a finished sweep directory"),
+        (["plot", str(d / "sw-junk-results")], "not a sweep table (no column policy"),
+        (["plot", str(d / "sw-cut-zones")], "cannot read this sweep table"),
+        (["curve", str(d / "sw-garbage")], "not valid JSON"),
+        (["sweep", "--rho", "0", "--seeds", "1", "--out", str(d / "sw-started")], "is damaged"),
         (["pretrained", "export", str(d / "no-sweep"), "--seed", "-1"], "argument --seed"),
+        (["pretrained", "export", str(d / "no-sweep")], "not a directory"),
+        (["pretrained", "export", f], "not a directory"),
+        (["pretrained", "export", str(d / "sw-garbage")], "not valid JSON"),
         # replay / noise-map / export / validate-sim / scenario
         (["replay", "--out", str(d / "r")], "give --policy"),
         (["replay", "--trajectory", str(d / "bad.traj.npz"), "--out", str(d / "r")], "trajectory"),
@@ -105,6 +138,7 @@ def cases(d, crossing):
             "budget",
         ),
         (["noise-map", "--policy", "hold-lowest", "--out", f], "--out"),
+        (["noise-map", "--policy", "nosuch", "--out", str(d / "nm2")], "unknown policy"),
         (["export", "bluesky", "south-austin", "--out", str(d)], "is a directory"),
         (
             [
@@ -127,6 +161,8 @@ def cases(d, crossing):
         (["bench", "eval", "--presets", "turbo"], "--presets"),
         (["bench", "eval", "--load", "-1"], "argument --load"),
         (["bench", "train", "--updates", "0"], "argument --updates"),
+        (["bench", "soak", "--simulate", "1", "--policy", "nosuch"], "unknown policy"),
+        (["bench", "soak", "--simulate", "1", "--policy", str(d / "missing.pt")], "no such"),
     ]
 
 
@@ -142,6 +178,8 @@ def test_hostile_arguments_exit_2_with_a_message(files, crossing_path, capsys):
         assert last.startswith(("error: ", "usage: ")) or ": error: " in last, (argv, err)
     assert not (files / "sw1").exists() and not (files / "sw2").exists()  # nothing half-made
     assert not (files / "nm" / "episode.traj.npz").exists()  # refused before recording
+    for name in ("sw3", "nm2", "tr-late"):  # a refused run leaves no directory behind
+        assert not (files / name).exists(), name
 
 
 def test_the_console_script_gives_the_same_exit_status(files):

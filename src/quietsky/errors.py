@@ -33,3 +33,7 @@ class IntegrityError(QuietskyError, RuntimeError):
 
 class UnknownArgumentError(ConfigError, TypeError):
     """A keyword argument that the configuration does not have (a TypeError, as Python's own)."""
+
+
+class DataError(QuietskyError, ValueError):
+    """A file quietsky wrote earlier (a run's or sweep's records) is missing or damaged."""

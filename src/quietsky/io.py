@@ -61,6 +61,36 @@ def json_text(obj: Any) -> str:
     return json.dumps(finite_json(obj), indent=2, sort_keys=True, allow_nan=False) + "\n"
 
 
+def read_json_file(path: str | os.PathLike, what: str, keys: Sequence[str] = ()) -> Any:
+    """The JSON object in ``path`` (``what`` it is, for messages), with ``keys`` present; a
+    missing, unreadable or malformed file is a :class:`~quietsky.errors.DataError` naming it."""
+    from quietsky.errors import DataError
+
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise DataError(f"{p}: no such file (the {what})") from None
+    except (OSError, UnicodeDecodeError) as e:
+        why = getattr(e, "strerror", None) or str(e)
+        raise DataError(f"{p}: cannot read the {what}: {why}") from None
+    try:
+        obj = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise DataError(
+            f"{p}, line {e.lineno}: the {what} is not valid JSON ({e.msg}); it was damaged or "
+            "edited"
+        ) from None
+    if keys:
+        miss = [k for k in keys if not isinstance(obj, dict) or k not in obj]
+        if miss:
+            raise DataError(
+                f"{p}: the {what} lacks {', '.join(repr(k) for k in miss)}; it was damaged or "
+                "edited"
+            )
+    return obj
+
+
 NON_FINITE = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
 
 

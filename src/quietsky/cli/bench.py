@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from quietsky import __version__
+from quietsky.cli.args import CliError
 
 
 def cmd_bench(args) -> int:
@@ -146,7 +149,12 @@ def cmd_bench_train(args) -> int:
 
 def cmd_bench_soak(args) -> int:
     from quietsky.bench import bench_soak, growth_kb_per_episode, machine
+    from quietsky.experiments.resolve import learned_policy_path
+    from quietsky.scenario import load_scenario
 
+    load_scenario(args.scenario)  # bad arguments fail before the first phase, not after it
+    if not Path(learned_policy_path(args.policy)).is_file():
+        raise CliError(f"--policy {args.policy}: no such checkpoint file")
     print(
         f"quietsky {__version__} · soak · {args.scenario} · {args.simulate:,} episodes of "
         f"random, then {args.learned:,} of {args.policy} (sampled), {args.num_envs} envs"

@@ -38,8 +38,10 @@ def _progress_cb(total: int, quiet: bool, label: str):
 
 def cmd_sweep(args) -> int:
     from quietsky.experiments.sweep import cells_of, run_sweep
+    from quietsky.scenario import load_scenario
 
     cfg = _sweep_config(args)
+    load_scenario(cfg.scenario)  # a bad --scenario fails before the progress bar
     out = A.out_dir(args.out or f"runs/sweep-{'pretrained' if args.pretrained else args.preset}")
     bar, cb = _progress_cb(len(cells_of(cfg)), args.quiet, "sweep")
     try:

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from quietsky.errors import QuietskyError
-from quietsky.io import file_sha256
+from quietsky.errors import DataError, QuietskyError
+from quietsky.io import file_sha256, read_json_file
 from quietsky.limits import MAX_EPISODES, MAX_SEEDS, MAX_SWEEP_CELLS
 from quietsky.policies import BASELINES
 
@@ -206,13 +206,20 @@ class Cell:
         return [(m, self.rho, f"eval-{m}.json") for m in cfg.eval_modes]
 
     def done(self, out: Path) -> bool:
-        """Finished: a baseline's file exists; a training cell's ``done.json`` names the
-        SHA-256 of the ``best.pt`` and of each evaluation file that are there now."""
+        """Finished: a baseline's file holds its evaluation; a training cell's ``done.json``
+        names the SHA-256 of the ``best.pt`` and of each evaluation file that are there now.
+        A damaged file means not finished: the sweep redoes the cell."""
         p = self.path(out)
         if self.kind == "baseline":
-            return p.exists()
+            try:
+                read_json_file(p, "baseline evaluation", BASELINE_KEYS)
+            except DataError:
+                return False
+            return True
         try:
             done = json.loads((p / "done.json").read_text())
+            if not isinstance(done, dict):
+                return False
             if done.get("checkpoint_sha256") != file_sha256(p / "best.pt"):
                 return False
             evals = done.get("evals") or {}
@@ -223,6 +230,38 @@ class Cell:
             )
         except (OSError, ValueError):
             return False
+
+
+#: what a sweep record (sweep.json) and a baseline's evaluation file must hold
+SWEEP_KEYS = ("rhos", "baselines", "eval_modes")
+BASELINE_KEYS = ("policy", "rho", "seed", "episodes")
+
+
+def read_sweep_config(out: str | Path) -> SweepConfig:
+    """The SweepConfig of the sweep directory ``out`` (its ``sweep.json``); a missing or
+    damaged record is a located error."""
+    marker = Path(out) / "sweep.json"
+    if not marker.exists():
+        raise SweepError(f"{out}: not a sweep directory (no sweep.json)")
+    rec = read_json_file(marker, "sweep record", SWEEP_KEYS)
+    try:
+        return SweepConfig.from_dict(rec)
+    except QuietskyError as e:
+        raise DataError(f"{marker}: {e}") from None
+    except (TypeError, ValueError, KeyError) as e:
+        raise DataError(
+            f"{marker}: not a sweep record quietsky can read ({e}); it was damaged or edited"
+        ) from None
+
+
+def recorded_sha(path: Path) -> str | None:
+    """The ``checkpoint_sha256`` an evaluation file records (None if it is missing or
+    damaged: the evaluation is then redone)."""
+    try:
+        blob = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    return blob.get("checkpoint_sha256") if isinstance(blob, dict) else None
 
 
 def cells_of(cfg: SweepConfig) -> list[Cell]:

@@ -20,23 +20,29 @@ family and protocol), ``curve.png`` / ``curve.svg``.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from quietsky.agent.ppo import snapshot_path
-from quietsky.experiments.cells import Cell, SweepConfig, SweepError, cells_of
+from quietsky.experiments.cells import (
+    BASELINE_KEYS,
+    Cell,
+    SweepConfig,
+    SweepError,
+    cells_of,
+    read_sweep_config,
+    recorded_sha,
+)
 from quietsky.experiments.front import PROTOCOLS, front_of, points_from_rows
-from quietsky.io import atomic_write_csv, atomic_write_json, file_sha256, read_number
+from quietsky.io import (
+    atomic_write_csv,
+    atomic_write_json,
+    file_sha256,
+    read_json_file,
+    read_number,
+)
 
 FAMILIES = ("learned", "conditioned")
-
-
-def load_sweep_config(out: Path) -> SweepConfig:
-    marker = out / "sweep.json"
-    if not marker.exists():
-        raise SweepError(f"{out}: not a sweep directory (no sweep.json)")
-    return SweepConfig.from_dict(json.loads(marker.read_text()))
 
 
 def curve_tasks(cfg: SweepConfig, out: Path, updates: Sequence[int] | None = None) -> list:
@@ -92,7 +98,7 @@ def evaluate_snapshot(
     conditioned = cell.kind == "conditioned"
     for mode, rho, name in _eval_files(cell, cfg, modes, update):
         target = dest / name
-        if target.exists() and _sha_of(target) == sha:
+        if target.exists() and recorded_sha(target) == sha:
             continue
         net = net or build_network(load_scenario(cfg.scenario))
         policy, ckpt_cfg = load_policy(snap, greedy=(mode == "greedy"), max_threads=threads)
@@ -112,13 +118,6 @@ def evaluate_snapshot(
             },
         )
     return {"cell": f"{cell.name}@{update}", "status": "done"}
-
-
-def _sha_of(path: Path) -> str | None:
-    try:
-        return json.loads(path.read_text()).get("checkpoint_sha256")
-    except (OSError, ValueError):
-        return None
 
 
 def _rows(blob: dict, episodes: int) -> list[dict]:
@@ -146,14 +145,14 @@ def curve_rows(
         p = Cell("baseline", baseline=b).path(out)
         if not p.exists():
             raise SweepError(f"{p} is missing: finish the sweep first")
-        baseline_rows += _rows(json.loads(p.read_text()), episodes)
+        baseline_rows += _rows(read_json_file(p, "baseline evaluation", BASELINE_KEYS), episodes)
     by_update: dict[tuple[int, str], list[dict]] = {}
     for cell, update in tasks:
         family = "conditioned" if cell.kind == "conditioned" else "learned"
         snap_sha = file_sha256(snapshot_path(cell.path(out), update))
         for _, _, name in _eval_files(cell, cfg, modes, update):
             path = out / "curve" / "evals" / cell.name / name
-            blob = json.loads(path.read_text())
+            blob = read_json_file(path, "snapshot evaluation", ("episodes",))
             if blob.get("checkpoint_sha256") != snap_sha:
                 raise SweepError(f"{path} was computed from another snapshot; run the curve again")
             by_update.setdefault((update, family), []).extend(_rows(blob, episodes))
@@ -195,7 +194,7 @@ def prepare_curve(
     out: Path, episodes: int, modes: Sequence[str], updates: Sequence[int] | None
 ) -> tuple[SweepConfig, list]:
     """The sweep's configuration and the snapshots to evaluate; every argument checked."""
-    cfg = load_sweep_config(out)
+    cfg = read_sweep_config(out)
     if not 1 <= episodes <= cfg.eval_episodes:
         raise SweepError(
             f"--episodes must be in [1, {cfg.eval_episodes}] (the sweep's evaluation episodes), "

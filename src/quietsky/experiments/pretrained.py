@@ -7,10 +7,17 @@ import json
 from pathlib import Path
 
 from quietsky.errors import ConfigError
+from quietsky.experiments.cells import read_sweep_config
 from quietsky.experiments.stats import summarize
 from quietsky.experiments.sweep import Cell, SweepConfig, rho_text
 from quietsky.experiments.train import EVAL_KEYS
-from quietsky.io import atomic_write_bytes, atomic_write_json, file_sha256, read_number
+from quietsky.io import (
+    atomic_write_bytes,
+    atomic_write_json,
+    file_sha256,
+    read_json_file,
+    read_number,
+)
 
 PRETRAINED_DIR = Path(__file__).resolve().parents[1] / "pretrained"
 RECORDED = EVAL_KEYS  # the headline metrics of a training run's evaluations
@@ -21,7 +28,9 @@ def export_pretrained(
 ) -> dict:
     """Copy ``best.pt`` of every (ρ, ``seed``) cell to ``dest`` and write ``index.json``."""
     src = Path(sweep_dir)
-    cfg = SweepConfig.from_dict(json.loads((src / "sweep.json").read_text()))
+    if not src.is_dir():
+        raise ConfigError(f"{src}: not a directory (expected a finished sweep's --out)")
+    cfg = read_sweep_config(src)
     if cfg.source == "pretrained":
         return rerecord_pretrained(src, cfg, Path(dest))
     if not 0 <= seed < cfg.seeds:
@@ -61,7 +70,7 @@ def _evaluations(run: Path, cfg: SweepConfig, sha: str) -> dict:
     """The recorded evaluation of a cell's ``best.pt`` (``sha``): summaries and first episodes."""
     evals = {}
     for mode in cfg.eval_modes:
-        blob = json.loads((run / f"eval-{mode}.json").read_text())
+        blob = read_json_file(run / f"eval-{mode}.json", "cell evaluation", ("episodes",))
         if blob.get("checkpoint_sha256") != sha:
             raise ConfigError(f"{run}: eval-{mode}.json is not the evaluation of best.pt")
         eps = blob["episodes"]
@@ -98,7 +107,7 @@ def rerecord_pretrained(src: Path, cfg: SweepConfig, dest: Path) -> dict:
     index_path = dest / "index.json"
     if not index_path.exists():
         raise ConfigError(f"{index_path}: no pretrained index to re-record")
-    index = json.loads(index_path.read_text())
+    index = read_json_file(index_path, "pretrained index", ("recipe", "policies"))
     recipe = index["recipe"]["sweep"]
     have = json.loads(json.dumps(cfg.to_dict()))  # the form the index stores (lists)
     for key in ("eval_episodes", "eval_seed", "env_preset", "scenario", "eval_modes"):
@@ -116,7 +125,7 @@ def rerecord_pretrained(src: Path, cfg: SweepConfig, dest: Path) -> dict:
         run = _finished_run(cell, src, cond)
         cond["evaluation"] = {mode: {} for mode in cfg.eval_modes}
         for mode, rho, name in cell.evaluations(cfg):
-            eps = json.loads((run / name).read_text())["episodes"]
+            eps = read_json_file(run / name, "cell evaluation", ("episodes",))["episodes"]
             cond["evaluation"][mode][f"{rho:g}"] = _summary(eps)
     from quietsky import __version__
 
@@ -133,12 +142,12 @@ def ship_conditioned(run_dir: str | Path, command: str, dest: str | Path = PRETR
     ``pretrained:conditioned``; its evaluation is recorded by re-recording from a
     ``sweep --pretrained --conditioned`` (:func:`rerecord_pretrained`)."""
     run, out = Path(run_dir), Path(dest)
-    cfg = json.loads((run / "config.json").read_text())
+    cfg = read_json_file(run / "config.json", "run configuration", ("env",))
     if not cfg["env"].get("rho_input"):
         raise ConfigError(f"{run}: not a rho-conditioned run (train --rho LO:HI)")
     data = (run / "best.pt").read_bytes()
     atomic_write_bytes(out / "conditioned.pt", data)
-    index = json.loads((out / "index.json").read_text())
+    index = read_json_file(out / "index.json", "pretrained index", ("policies",))
     index["conditioned"] = {
         "file": "conditioned.pt",
         "sha256": hashlib.sha256(data).hexdigest(),

@@ -59,16 +59,7 @@ def resolve_run(
         weights = {"rho": policy.rho, "energy_weight": policy.energy_weight}
         env_config = EnvConfig().with_(**{**weights, **changes})
         return ResolvedRun(policy, env_config, net, policy.name, False)
-    path = name
-    if name.startswith("pretrained:"):
-        from quietsky.pretrained import resolve
-
-        path = str(resolve(name))
-    if not path.endswith(".pt"):
-        raise ConfigError(
-            f"unknown policy {name!r}; expected a checkpoint path (.pt), pretrained:rho=R, "
-            f"climb-if-worth-it[:rho=R,energy=W], plan:PLAN.json or one of {', '.join(BASELINES)}"
-        )
+    path = learned_policy_path(name)
     from quietsky.agent.device import check_device
     from quietsky.agent.policy import load_policy
 
@@ -81,3 +72,19 @@ def resolve_run(
     return ResolvedRun(
         policy, env_config, net, f"{name} ({'greedy' if greedy else 'sampled'})", True
     )
+
+
+def learned_policy_path(name: str) -> str:
+    """The checkpoint file a learned policy ``name`` (a ``.pt`` path or ``pretrained:...``)
+    names, without loading it: a bad name fails here, before any work."""
+    path = name
+    if name.startswith("pretrained:"):
+        from quietsky.pretrained import resolve
+
+        path = str(resolve(name))
+    if not path.endswith(".pt"):
+        raise ConfigError(
+            f"unknown policy {name!r}; expected a checkpoint path (.pt), pretrained:rho=R, "
+            f"climb-if-worth-it[:rho=R,energy=W], plan:PLAN.json or one of {', '.join(BASELINES)}"
+        )
+    return path

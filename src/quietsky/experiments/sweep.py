@@ -27,10 +27,10 @@ and their return per aircraft can be recomputed for any ρ from the two reward-t
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 
+from quietsky.errors import DataError
 from quietsky.experiments.backends import BACKENDS, RAY_MISSING, run_local, run_ray
 from quietsky.experiments.cells import (
     EVAL_MODES,
@@ -40,10 +40,12 @@ from quietsky.experiments.cells import (
     SweepError,
     cells_of,
     parse_rho_range,
+    read_sweep_config,
+    recorded_sha,
     rho_text,
 )
 from quietsky.experiments.tables import SweepResults, collect, summarize_rows
-from quietsky.io import atomic_write_bytes, atomic_write_json, file_sha256
+from quietsky.io import atomic_write_bytes, atomic_write_json, file_sha256, read_json_file
 from quietsky.lock import DirLock
 
 __all__ = [
@@ -181,7 +183,7 @@ def _evaluate_cell(
     conditioned = cell.kind == "conditioned"
     for mode, rho, name in cell.evaluations(cfg):
         target = run_dir / name
-        if target.exists() and _recorded_sha(target) == sha:
+        if target.exists() and recorded_sha(target) == sha:
             continue
         policy, ckpt_cfg = load_policy(best, greedy=(mode == "greedy"), max_threads=threads)
         env = env_cfg or ckpt_cfg.env.with_(scenario=cfg.scenario, dcb_headway_s=cfg.dcb_headway_s)
@@ -202,13 +204,6 @@ def _evaluate_cell(
     atomic_write_json(
         run_dir / "done.json", {"cell": cell.name, "checkpoint_sha256": sha, "evals": evals}
     )
-
-
-def _recorded_sha(path: Path) -> str | None:
-    try:
-        return json.loads(path.read_text()).get("checkpoint_sha256")
-    except (OSError, ValueError):
-        return None
 
 
 # -- the sweep ------------------------------------------------------------------------------------
@@ -260,9 +255,18 @@ def _claim_directory(cfg: SweepConfig, out: Path, scenario_sha: str, allow_chang
     if not marker.exists():
         atomic_write_json(marker, record)
         return
-    saved = json.loads(marker.read_text())
     started = any((out / d).exists() for d in ("cells", "baselines"))
-    if SweepConfig.from_dict(saved) != cfg:
+    try:
+        saved = read_sweep_config(out)
+    except DataError:
+        if started:
+            raise DataError(
+                f"{marker} is damaged but {out} holds a sweep's cells: restore the file, or "
+                "choose another --out"
+            ) from None
+        atomic_write_json(marker, record)  # nothing ran yet: write it anew
+        return
+    if saved != cfg:
         if started:
             raise SweepError(
                 f"{out} holds a different sweep ({marker}); re-run it with the same arguments "
@@ -270,7 +274,7 @@ def _claim_directory(cfg: SweepConfig, out: Path, scenario_sha: str, allow_chang
             )
         atomic_write_json(marker, record)  # nothing ran yet: the new arguments replace it
         return
-    old_sha = saved.get("scenario_sha256")
+    old_sha = read_json_file(marker, "sweep record").get("scenario_sha256")
     if old_sha and old_sha != scenario_sha and started and not allow_change:
         raise SweepError(
             f"{out}: the scenario {cfg.scenario!r} changed since this sweep started (SHA-256 "

@@ -14,30 +14,42 @@ from __future__ import annotations
 import csv
 import gzip
 import io
-import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from quietsky.experiments.cells import Cell, SweepConfig, SweepError, cells_of
+from quietsky.errors import DataError
+from quietsky.experiments.cells import (
+    BASELINE_KEYS,
+    SWEEP_KEYS,
+    Cell,
+    SweepConfig,
+    SweepError,
+    cells_of,
+)
 from quietsky.experiments.stats import summarize
 from quietsky.io import (
     atomic_write_bytes,
     atomic_write_csv,
     atomic_write_json,
     file_sha256,
+    read_json_file,
     read_number,
 )
 
 
 def _load_evals(cfg: SweepConfig, out: Path) -> list[dict]:
-    blobs = [json.loads(Cell("baseline", baseline=b).path(out).read_text()) for b in cfg.baselines]
+    blobs = [
+        read_json_file(Cell("baseline", baseline=b).path(out), "baseline evaluation", BASELINE_KEYS)
+        for b in cfg.baselines
+    ]
     for c in cells_of(cfg):
         if c.kind == "baseline":
             continue
         best = c.path(out) / "best.pt"
         sha = file_sha256(best)
         for _, _, name in c.evaluations(cfg):
-            blob = json.loads((c.path(out) / name).read_text())
+            blob = read_json_file(c.path(out) / name, "cell evaluation", ("episodes",))
             if blob.get("checkpoint_sha256") != sha:
                 raise SweepError(
                     f"{c.path(out)}: {name} was computed from another checkpoint than "
@@ -157,11 +169,36 @@ class SweepResults:
         missing = [str(x) for x in need if not x.exists()]
         if missing:
             raise SweepError(f"{p}: not a finished sweep directory (missing {', '.join(missing)})")
-        with (p / "results.csv").open() as fh:
-            rows = [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
-        with gzip.open(p / "zones.csv.gz", "rt") as fh:
-            zones = [{k: _parse(v) for k, v in r.items()} for r in csv.DictReader(fh)]
-        return cls(rows, zones, json.loads((p / "sweep.json").read_text()))
+        rows = _read_table(p / "results.csv", open, RESULT_COLUMNS)
+        zones = _read_table(p / "zones.csv.gz", gzip.open, ZONE_COLUMNS)
+        return cls(rows, zones, read_json_file(p / "sweep.json", "sweep record", SWEEP_KEYS))
+
+
+#: columns every results.csv / zones.csv.gz of a sweep has (the figures read them)
+RESULT_COLUMNS = ("policy", "rho", "seed", "episode")
+ZONE_COLUMNS = ("policy", "rho", "seed", "episode", "zone")
+
+
+def _read_table(path: Path, opener, columns: Sequence[str]) -> list[dict]:
+    """Rows of a sweep's CSV table; a damaged or foreign file is a located error."""
+    try:
+        with opener(path, "rt") as fh:
+            reader = csv.DictReader(fh)
+            miss = [c for c in columns if c not in (reader.fieldnames or ())]
+            if miss:
+                raise DataError(
+                    f"{path}: not a sweep table (no column {', '.join(miss)}); it was damaged "
+                    "or edited: run the sweep again to rewrite it"
+                )
+            rows = [{k: _parse(v) for k, v in r.items()} for r in reader]
+    except (OSError, EOFError, UnicodeDecodeError, csv.Error) as e:
+        raise DataError(
+            f"{path}: cannot read this sweep table ({e}); it was damaged: run the sweep again "
+            "to rewrite it"
+        ) from None
+    if not rows:
+        raise DataError(f"{path}: the sweep table has no rows; run the sweep again")
+    return rows
 
 
 def _parse(v: str):

@@ -23,6 +23,7 @@ from quietsky.agent.checkpoint import CheckpointError
 from quietsky.agent.policy import LearnedPolicy
 from quietsky.agent.ppo import Budget, TrainConfig, TrainResult, train
 from quietsky.agent.threads import torch_threads
+from quietsky.env.vector import check_horizon
 from quietsky.experiments.results import manifest
 from quietsky.experiments.simulate import run_episodes
 from quietsky.io import atomic_write_csv, atomic_write_json
@@ -220,6 +221,7 @@ def _run_training(
     cfg, out, budget, resume, device, on_update, allow_scenario_change, snapshot_every=None
 ):
     net = build_network(load_scenario(cfg.env.scenario))
+    check_horizon(net, cfg.env)  # before anything is written
     start_update = start_step = 0
     last = out / "last.pt"
     if resume and last.exists():
@@ -231,6 +233,11 @@ def _run_training(
         progress = ck["progress"]
         start_update, start_step = int(progress["update"]), int(progress["env_steps"])
     elif any((out / name).exists() for name in ("last.pt", "best.pt")):
+        if resume:  # best.pt without last.pt: nothing to resume from
+            raise CheckpointError(
+                f"{out} holds best.pt but no last.pt to resume from; choose another --out, or "
+                "remove the directory to start afresh"
+            )
         raise CheckpointError(
             f"{out} already holds a run (last.pt or best.pt); pass --resume to continue it or "
             "choose another --out"
