@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from quietsky.errors import QuietskyError
+from quietsky.logs import captured
 
 _ERROR_WORDS = re.compile(r"(error|not found|unknown|invalid|usage|failed|syntax)", re.I)
 
@@ -35,7 +36,8 @@ class BlueSkyError(QuietskyError, RuntimeError):
 
 def require_bluesky():
     try:
-        import bluesky
+        with captured("BlueSky"):  # its import warns (RTree) and prints
+            import bluesky
     except ImportError:
         raise BlueSkyError(
             "the BlueSky backend needs the optional extra: pip install 'quietsky[bluesky]' "
@@ -64,12 +66,13 @@ class BlueSkySession:
         )
         cwd = os.getcwd()
         try:
-            bs.init(
-                mode="sim",
-                detached=True,
-                workdir=str(self.workdir),
-                configfile=str(self.workdir / "settings.cfg"),
-            )
+            with captured("BlueSky"):  # "Creating directory ...", "Reading config ..."
+                bs.init(
+                    mode="sim",
+                    detached=True,
+                    workdir=str(self.workdir),
+                    configfile=str(self.workdir / "settings.cfg"),
+                )
         finally:
             os.chdir(cwd)
         from bluesky import stack

@@ -17,8 +17,9 @@ import os
 import sys
 from collections.abc import Sequence
 
-from quietsky.cli.args import CliError
+from quietsky.cli.args import CliError, forget_outputs, remove_unused_outputs
 from quietsky.errors import QuietskyError
+from quietsky.logs import configure, level_of
 
 __all__ = ["CliError", "main"]
 
@@ -28,16 +29,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     from quietsky.procs import Terminated, terminate_on_sigterm
 
     args = build_parser().parse_args(argv)
+    configure(level_of(getattr(args, "quiet", False), getattr(args, "verbose", False)))
     terminate_on_sigterm()
+    forget_outputs()  # only this command's directories are removed if it fails
     try:
         return args.func(args)
     except QuietskyError as e:
+        remove_unused_outputs()
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        remove_unused_outputs()
         print("interrupted", file=sys.stderr)
         return 130
     except Terminated:
+        remove_unused_outputs()
         print("terminated", file=sys.stderr)
         return 143
     except BrokenPipeError:  # e.g. piped into head: stop quietly

@@ -9,8 +9,10 @@ before any work starts, so no run finishes its episodes only to fail on writing 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
+import sys
 from pathlib import Path
 
 from quietsky.errors import QuietskyError
@@ -97,18 +99,49 @@ def add_threads(p) -> None:
 # -- output paths ---------------------------------------------------------------------------------
 
 
+#: directories this process created for its outputs (the top-most new one of each)
+_created: list[Path] = []
+
+
 def out_dir(path: str | os.PathLike, option: str = "--out") -> Path:
     """A directory results will be written to: created now (with its parents) and checked
-    writable, so a bad ``--out`` fails before the work, not after it."""
+    writable, so a bad ``--out`` fails before the work, not after it. Directories created
+    here that the command leaves empty are removed again if it fails
+    (:func:`remove_unused_outputs`)."""
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise CliError(f"{option} {p}: exists and is not a directory")
+    new = [q for q in (p, *p.parents) if not q.exists()]
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise CliError(f"{option} {p}: cannot create the directory ({e.strerror})") from None
+    if new:
+        _created.append(new[-1])
     _writable(p, option)
     return p
+
+
+def forget_outputs() -> None:
+    """Start a command: the directories earlier commands of this process created stay."""
+    _created.clear()
+
+
+def remove_unused_outputs() -> None:
+    """After a failed command: remove the output directories it created that hold nothing but
+    released lock files (so a refused run leaves nothing behind); anything else stays."""
+    while _created:
+        top = _created.pop()
+        if not top.is_dir():
+            continue
+        for d, dirs, files in os.walk(top, topdown=False):
+            if any(f != ".lock" for f in files) or any((Path(d) / x).exists() for x in dirs):
+                continue
+            lock = Path(d) / ".lock"
+            with contextlib.suppress(OSError):
+                if lock.exists() and lock.stat().st_size == 0:
+                    lock.unlink()
+                Path(d).rmdir()
 
 
 def out_file(path: str | os.PathLike, option: str = "--out") -> Path:
@@ -137,3 +170,27 @@ def existing_file(path: str | os.PathLike, option: str) -> Path:
     if not p.is_file():
         raise CliError(f"{option} {p}: no such file")
     return p
+
+
+def progress(total: int, unit: str, desc: str, quiet: bool):
+    """A progress bar on stderr (none with ``--quiet``); ``bar.update(1, what)`` after each
+    step names the step just done."""
+    from tqdm import tqdm
+
+    return _Bar(tqdm(total=total, unit=unit, desc=desc, disable=quiet, file=sys.stderr))
+
+
+class _Bar:
+    def __init__(self, bar) -> None:
+        self.bar = bar
+
+    def update(self, n: int = 1, what: str = "") -> None:
+        if what:
+            self.bar.set_postfix_str(what, refresh=False)
+        self.bar.update(n)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.bar.close()

@@ -73,8 +73,28 @@ def build_parser() -> argparse.ArgumentParser:
     _studies(sub)
     _viz(sub)
     _bench(sub)
+    _verbosity(p)
     _fill_help(p)
     return p
+
+
+def _verbosity(parser: argparse.ArgumentParser) -> None:
+    """``--quiet`` and ``--verbose`` on every command (through :mod:`quietsky.logs`)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _verbosity(sub)
+    if "func" not in parser._defaults:
+        return
+    have = {o for a in parser._actions for o in a.option_strings}
+    if "--quiet" not in have:
+        parser.add_argument("--quiet", action="store_true")
+    if "--verbose" not in have:
+        parser.add_argument(
+            "--verbose",
+            action="store_true",
+            help="debug detail on stderr, third-party output (BlueSky's) included",
+        )
 
 
 #: help of options that many commands share, where a command gives none of its own
@@ -82,7 +102,7 @@ COMMON_HELP = {
     "scenario": "built-in name (south-austin, lakeside) or path to a scenario .toml "
     "(default: %(default)s)",
     "seed": "random seed: one seed gives one result (default: %(default)s)",
-    "quiet": "no progress bar",
+    "quiet": "results only: no progress bar, no notes (warnings and errors still show)",
     "greedy": "learned policies: the most likely valid command instead of a sample",
     "env_preset": "env preset: default, paper, rich, risk or rich-risk (default: %(default)s)",
     "episodes": "number of episodes (default: %(default)s)",
@@ -101,8 +121,12 @@ def _fill_help(parser: argparse.ArgumentParser) -> None:
         if isinstance(action, argparse._SubParsersAction):
             for sub in action.choices.values():
                 _fill_help(sub)
-        elif action.option_strings and action.help is None and action.dest in COMMON_HELP:
-            action.help = COMMON_HELP[action.dest]
+        elif action.option_strings:
+            if action.help is None and action.dest in COMMON_HELP:
+                action.help = COMMON_HELP[action.dest]
+            shown = action.default not in (None, False, argparse.SUPPRESS)
+            if shown and action.help and "default" not in action.help:
+                action.help += " (default: %(default)s)"  # every default on show
 
 
 def _scenario(sub) -> None:
@@ -184,7 +208,7 @@ def _policy_run_args(p, episodes: int, num_envs: int) -> None:
     p.add_argument(
         "--out", help="directory for episodes.csv, zones.csv, summary.json, manifest.json"
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true")
     p.add_argument(
         "--backend",
         choices=["builtin", "bluesky"],
@@ -311,7 +335,7 @@ def _train(sub) -> None:
         "configuration: one thread count gives one result)",
     )
     _dcb(tr)
-    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.add_argument("--quiet", action="store_true")
     tr.set_defaults(func=run.cmd_train)
 
 
@@ -502,7 +526,7 @@ def _viz(sub) -> None:
     vs.add_argument("--timing", choices=["default", "paper"], default="default")
     vs.set_defaults(func=viz.cmd_validate_sim)
 
-    ex = sub.add_parser("export", help="export a scenario to another tool")
+    ex = sub.add_parser("export", help="export a scenario or a recorded episode to another tool")
     exs = ex.add_subparsers(dest="export_target", required=True)
     exb = exs.add_parser("bluesky", help="a BlueSky scenario file (.scn)")
     exb.add_argument("scenario", help="built-in name or path")
@@ -513,6 +537,19 @@ def _viz(sub) -> None:
         "changes (.traj.npz from quietsky replay)",
     )
     exb.set_defaults(func=viz.cmd_export)
+    ext = exs.add_parser(
+        "trajectory",
+        help="a recorded episode as CSV (a row per aircraft and decision time) or GeoJSON (a "
+        "LineString per aircraft), in latitude, longitude and altitude",
+    )
+    ext.add_argument("trajectory", help="the .traj.npz (from quietsky replay or noise-map)")
+    ext.add_argument(
+        "--format",
+        choices=["csv", "geojson"],
+        help="default: from the --out suffix (.csv, .geojson or .json)",
+    )
+    ext.add_argument("--out", required=True, help="the file to write")
+    ext.set_defaults(func=viz.cmd_export_trajectory)
 
 
 def _bench(sub) -> None:

@@ -1,4 +1,4 @@
-"""``replay``, ``noise-map``, ``export bluesky`` and ``validate-sim``."""
+"""``replay``, ``noise-map``, ``export bluesky``, ``export trajectory`` and ``validate-sim``."""
 
 from __future__ import annotations
 
@@ -58,11 +58,15 @@ def cmd_replay(args) -> int:
         stem = stem.with_name(stem.name[: -len(".traj")])
     A.out_file(stem.with_name(stem.name + ".html"))
     traj_path = stem.with_name(stem.name + ".traj.npz")
-    traj, net = _trajectory(args, args.policy, args.trajectory, traj_path)
-    written = [] if args.trajectory else [traj_path]
-    written.append(render_html(traj, net, stem.with_name(stem.name + ".html")))
-    if not args.no_gif:
-        written.append(render_gif(traj, net, stem.with_name(stem.name + ".gif")))
+    with A.progress(3 - bool(args.no_gif), "stage", "replay", args.quiet) as bar:
+        traj, net = _trajectory(args, args.policy, args.trajectory, traj_path)
+        bar.update(1, "episode")
+        written = [] if args.trajectory else [traj_path]
+        written.append(render_html(traj, net, stem.with_name(stem.name + ".html")))
+        bar.update(1, "html")
+        if not args.no_gif:
+            written.append(render_gif(traj, net, stem.with_name(stem.name + ".gif")))
+            bar.update(1, "gif")
     n_los = len(set(zip(traj.los_i.tolist(), traj.los_j.tolist())))
     print(
         f"{traj.meta['scenario']} · {traj.meta['policy']} · seed {traj.meta['seed']}: "
@@ -88,19 +92,27 @@ def cmd_noise_map(args) -> int:
     if args.trajectory:
         traj, net = _load_trajectory(args.trajectory, args.scenario)
         check_grid_budget(net, args.grid_m, max(1, net.num_aircraft))
+        run = None
     else:
         run = resolve_run(args.policy, args.scenario, args.greedy, threads=args.threads)
         net = run.net
         check_grid_budget(net, args.grid_m, max(1, net.num_aircraft))  # before recording
-        traj = _record(args, run, out / "episode.traj.npz")
-    other = None
-    here = net.scenario.name if net.scenario.source.startswith("<") else net.scenario.source
-    if args.compare_trajectory:  # the second map must be of the same network
-        other, _ = _load_trajectory(args.compare_trajectory, here)
-    elif args.compare:
-        cmp_run = resolve_run(args.compare, here, args.greedy, threads=args.threads)
-        other = _record(args, cmp_run, out / "episode_compare.traj.npz")
-    summary = noise_map(traj, net, out, args.grid_m, other)
+    two = bool(args.compare or args.compare_trajectory)
+    with A.progress(2 + two, "stage", "noise-map", args.quiet) as bar:
+        if run is not None:
+            traj = _record(args, run, out / "episode.traj.npz")
+        bar.update(1, "episode")
+        other = None
+        here = net.scenario.name if net.scenario.source.startswith("<") else net.scenario.source
+        if args.compare_trajectory:  # the second map must be of the same network
+            other, _ = _load_trajectory(args.compare_trajectory, here)
+        elif args.compare:
+            cmp_run = resolve_run(args.compare, here, args.greedy, threads=args.threads)
+            other = _record(args, cmp_run, out / "episode_compare.traj.npz")
+        if two:
+            bar.update(1, "second episode")
+        summary = noise_map(traj, net, out, args.grid_m, other)
+        bar.update(1, "maps")
     m = summary["map"]
     print(
         f"{m['policy']}: {m['receivers']:,} receivers x {m['flights']} flights in "
@@ -114,6 +126,9 @@ def cmd_noise_map(args) -> int:
         f"written to {out}/ (noise_map*.png, noise_grid*.csv, noise_map.json"
         + (", areas.md)" if other is not None else ")")
     )
+    print("  GIS: " + ", ".join(summary["gis_files"]) + " (x_m/y_m and GeoTIFFs in local_crs.wkt)")
+    if "geotiff_skipped" in summary:
+        print(f"  {summary['geotiff_skipped']}")
     return 0
 
 
@@ -125,26 +140,29 @@ def cmd_validate_sim(args) -> int:
 
     require_bluesky()
     all_ok = True
-    for name in args.policy or ["always-climb", "layer-by-route"]:
-        # a learned policy flies greedily: both backends then take the same decisions
-        run = resolve_run(name, args.scenario, greedy=True, timing=args.timing)
-        env_config = run.env_config.with_(timing=args.timing)
+    names = args.policy or ["always-climb", "layer-by-route"]
+    tables = []  # printed after the progress bar is gone
+    with A.progress(len(names) * args.episodes, "episode", "validate-sim", args.quiet) as bar:
+        for name in names:
+            # a learned policy flies greedily: both backends then take the same decisions
+            run = resolve_run(name, args.scenario, greedy=True, timing=args.timing)
+            env_config = run.env_config.with_(timing=args.timing)
 
-        def factory(name=name):
-            return resolve_run(name, args.scenario, greedy=True, timing=args.timing).policy
+            def factory(name=name):
+                return resolve_run(name, args.scenario, greedy=True, timing=args.timing).policy
 
-        runs = [
-            compare_episode(run.net, factory, seed, env_config, run.label)
-            for seed in episode_seeds(args.seed, args.episodes)
-        ]
-        rows, ok = comparison_rows(runs, args.timing)
-        all_ok &= ok
-        print(
-            f"validate-sim · {run.net.scenario.name} · {run.label} · {args.episodes} "
-            f"episode(s) · {args.timing} timing"
-        )
-        print(format_rows(rows))
-        print(f"  {'all within tolerance' if ok else 'OUTSIDE TOLERANCE'}\n")
+            runs = []
+            for seed in episode_seeds(args.seed, args.episodes):
+                runs.append(compare_episode(run.net, factory, seed, env_config, run.label))
+                bar.update(1, name)
+            rows, ok = comparison_rows(runs, args.timing)
+            all_ok &= ok
+            tables.append(
+                f"validate-sim · {run.net.scenario.name} · {run.label} · {args.episodes} "
+                f"episode(s) · {args.timing} timing\n{format_rows(rows)}\n"
+                f"  {'all within tolerance' if ok else 'OUTSIDE TOLERANCE'}\n"
+            )
+    print("\n".join(tables))
     return 0 if all_ok else 1
 
 
@@ -163,5 +181,27 @@ def cmd_export(args) -> int:
     print(
         f"wrote {path}: {n} aircraft, {len(net.scenario.links) * 2} waypoints"
         + (f", level changes of {traj.meta['policy']}" if traj else "")
+    )
+    return 0
+
+
+def cmd_export_trajectory(args) -> int:
+    from quietsky.gis import write_trajectory
+    from quietsky.viz.trajectory import Trajectory
+
+    fmt = args.format or {".csv": "csv", ".geojson": "geojson", ".json": "geojson"}.get(
+        Path(args.out).suffix.lower()
+    )
+    if fmt is None:
+        raise A.CliError(f"--out {args.out}: give --format csv|geojson, or a .csv or .geojson name")
+    out = A.out_file(args.out)
+    traj = Trajectory.load(args.trajectory)
+    path = write_trajectory(traj, out, fmt)
+    fly = traj.airborne
+    rows = f"{traj.step.size} rows, " if fmt == "csv" else ""
+    print(
+        f"wrote {path}: {len(set(traj.ac[fly].tolist()))} aircraft, {rows}{int(fly.sum())} "
+        f"airborne samples every {traj.dt_s:g} s ({traj.meta['policy']} on "
+        f"{traj.meta['scenario']}, seed {traj.meta['seed']})"
     )
     return 0

@@ -200,8 +200,8 @@ def _scatter(
 ) -> list[Path]:
     groups = _groups(res.rows)
     xkey = f"{protocol}_median_noise_increase_db"
-    fig, ax = plt.subplots(figsize=(5.4, 3.8))
-    for pol, color in _FAMILY_COLORS.items():  # conditioned rows only where the sweep has them
+    fig, ax = plt.subplots(figsize=(7.0, 3.8))
+    for k, (pol, color) in enumerate(_FAMILY_COLORS.items()):  # conditioned: where swept
         rhos = _rhos(groups, pol)
         if not rhos:
             continue
@@ -223,12 +223,15 @@ def _scatter(
             )
         else:
             ax.plot(xs, ys, "o-", ms=4, lw=1, color=color, label=pol)
+        right = _right_fifth([_stat(rs, xkey)["mean"] for rs in groups.values()])
         for g in _clusters(xs, ys):
-            ax.annotate(
+            _label(
+                ax,
                 _rho_label([rhos[i] for i in g]),
-                (xs[g[0]], ys[g[0]]),
-                textcoords="offset points",
-                xytext=(4, 3),
+                xs[g[0]],
+                ys[g[0]],
+                right,
+                dy=3 - 9 * k,  # one family under the other where their points coincide
                 fontsize=7,
                 color=color,
             )
@@ -251,7 +254,7 @@ def _scatter(
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # never over a point
     fig.tight_layout()
     paths = _save(fig, out, stem)
     plt.close(fig)
@@ -300,54 +303,89 @@ def pareto_front(points: list[tuple[float, float]]) -> list[int]:
     return sorted(keep, key=lambda i: points[i][0])
 
 
+def _label(ax, text: str, x: float, y: float, right_x: float, dy: float = 3, **kw) -> None:
+    """Annotate a point; a point in the right fifth of the data gets its label on its left, so
+    no label runs past the right edge (``dy``: vertical offset, points)."""
+    left = x >= right_x
+    ax.annotate(
+        text,
+        (x, y),
+        textcoords="offset points",
+        xytext=(-5 if left else 4, dy),
+        ha="right" if left else "left",
+        **kw,
+    )
+
+
+def _right_fifth(xs) -> float:
+    xs = np.asarray([x for x in xs if x is not None and np.isfinite(x)], dtype=float)
+    if not xs.size:
+        return np.inf
+    return float(xs.min() + 0.8 * max(np.ptp(xs), 1e-9))
+
+
 def fig_pareto(res: SweepResults, out: Path, plt) -> list[Path]:
+    """Clean noise vs clean LOS: every policy with its 95 % CI, the non-dominated set as a
+    step line; learned points labelled by ρ (coinciding points once: "ρ=0.3–1"), baselines by
+    name; a legend for every colour and marker."""
+    from matplotlib.lines import Line2D
+
     groups = _groups(res.rows)
     xkey, ykey = "clean_median_noise_increase_db", "clean_los_events"
-    labels, pts, errs, rhos = [], [], [], []
+    pols, pts, errs, rhos = [], [], [], []
     for (pol, rho), rs in groups.items():
         sx, sy = _stat(rs, xkey), _stat(rs, ykey)
-        labels.append(pol if rho == "" else f"{pol.replace('learned-', '')} ρ={float(rho):g}")
+        pols.append(pol)
         rhos.append(None if rho == "" else float(rho))
         pts.append((sx["mean"], sy["mean"]))
         errs.append((sx["ci95"], sy["ci95"]))
     front = pareto_front(pts)
-    # one label per cluster of coinciding points: "greedy ρ=0.3–1", baselines by name
-    shown: dict[int, str] = {}
-    for g in _clusters([p[0] for p in pts], [p[1] for p in pts]):
-        g = [i for i in g if "ρ=" not in labels[i] or i in front]
-        if not g:
-            continue
-        names = [labels[i] for i in g if rhos[i] is None]
-        for kind in ("greedy", "sampled"):
-            rs = [rhos[i] for i in g if labels[i].startswith(kind)]
-            if rs:
-                names.append(f"{kind} ρ={_rho_label(rs)}")
-        shown[g[0]] = ", ".join(names)
-    fig, ax = plt.subplots(figsize=(6.2, 4.2))
-    for i, ((x, y), (ex, ey), lab) in enumerate(zip(pts, errs, labels)):
-        base = "ρ=" not in lab
-        color = "0.3" if base else ("tab:orange" if lab.startswith("greedy") else "tab:blue")
+    fig, ax = plt.subplots(figsize=(8.2, 4.4))
+    for i, ((x, y), (ex, ey), pol) in enumerate(zip(pts, errs, pols)):
+        base = rhos[i] is None
         ax.errorbar(
             [x],
             [y],
             xerr=[ex],
             yerr=[ey],
-            fmt=_MARKERS.get(lab, "o"),
-            ms=4 if not base else 6,
-            color=color,
+            fmt=_MARKERS.get(pol, "o") if base else "o",
+            ms=6 if base else 4,
+            color="0.3" if base else _FAMILY_COLORS.get(pol, "tab:purple"),
             capsize=2,
             alpha=1.0 if i in front else 0.55,
         )
-        if i in shown:
-            ax.annotate(shown[i], (x, y), textcoords="offset points", xytext=(4, 3), fontsize=6.5)
+    right = _right_fifth([p[0] for p in pts])
+    # one label per cluster of coinciding points: baselines by name, learned families by ρ
+    for g in _clusters([p[0] for p in pts], [p[1] for p in pts]):
+        names = [pols[i] for i in g if rhos[i] is None]
+        fams = [pol for pol in _FAMILY_COLORS if any(pols[i] == pol for i in g)]
+        for pol in fams:
+            rs = [rhos[i] for i in g if pols[i] == pol]
+            names.append(f"{pol.split('-')[-1]} ρ={_rho_label(rs)}")
+        on_front = any(i in front for i in g)
+        x, y = pts[g[0]]
+        _label(ax, ", ".join(names), x, y, right, fontsize=6.5, alpha=1.0 if on_front else 0.7)
     fx = [pts[i][0] for i in front]
     fy = [pts[i][1] for i in front]
-    ax.step(fx, fy, where="post", color="tab:red", lw=1, label="Pareto front (non-dominated)")
+    ax.step(fx, fy, where="post", color="tab:red", lw=1)
+    handles = [Line2D([], [], color="tab:red", lw=1, label="Pareto front (non-dominated)")]
+    for pol, color in _FAMILY_COLORS.items():
+        if pol in pols:
+            handles.append(
+                Line2D([], [], ls="", marker="o", ms=4, color=color, label=f"{pol} (label: ρ)")
+            )
+    for pol, mk in _MARKERS.items():
+        if pol in pols:
+            handles.append(Line2D([], [], ls="", marker=mk, ms=6, color="0.3", label=pol))
+    handles.append(
+        Line2D([], [], ls="", marker="o", ms=4, color="0.5", alpha=0.55, label="faded: dominated")
+    )
     ax.set_xlabel("median zone noise increase, dB (clean)")
     ax.set_ylabel("LOS events per episode (clean)")
-    ax.set_title("Noise vs separation: learned (blue sampled, orange greedy) and baselines")
+    ax.set_title("Noise vs separation, learned policies and baselines (95 % CI)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    # outside the axes: it never covers a point
+    ax.legend(handles=handles, fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     paths = _save(fig, out, "fig5_pareto")
     plt.close(fig)

@@ -8,9 +8,13 @@ centreline/side blending documented there), and a receiver's level is the one-ho
 of the energy sum of its events (``- 10 log10 3600 s``).
 
 Outputs: ``noise_map.png`` (heat map with corridors, labelled vertiports, colour bar in dB(A)),
-``noise_grid.csv`` (lat, lon, x_m, y_m, leq_db per receiver, for GIS tools) and
-``noise_map.json`` (grid definition, projection, summary: areas above 45, 50, 55 dB).
-``--compare`` adds the difference map and an area table for both policies.
+``noise_grid.csv`` (lat, lon, x_m, y_m, leq_db per receiver, for GIS tools), ``noise_grid.tif``
+(the grid as a GeoTIFF in the local CRS, one pixel per receiver), ``noise_contours.geojson``
+(the areas above 40, 45, ... dB as WGS84 polygons), ``local_crs.wkt`` (the CRS of every x_m /
+y_m and of the GeoTIFFs, :mod:`quietsky.gis`) and ``noise_map.json`` (grid definition,
+projection with its CRS, summary: areas above 45, 50, 55 dB). ``--compare`` adds the same for
+the second policy, the difference map (PNG and GeoTIFF) and an area table for both policies.
+Without tifffile (the ``gis`` extra) the GeoTIFFs are skipped, and the summary says so.
 """
 
 from __future__ import annotations
@@ -21,13 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
-from quietsky import noise
+from quietsky import gis, noise
 from quietsky.errors import ConfigError, LimitError
 from quietsky.io import atomic_write_csv, atomic_write_json, atomic_write_text
 from quietsky.limits import MAX_NOISE_PAIRS
 from quietsky.viz.trajectory import Trajectory
 
 THRESHOLDS_DB = (45.0, 50.0, 55.0)
+CONTOUR_STEP_DB = 5.0
+CONTOUR_FROM_DB = 40.0
 
 
 @dataclass
@@ -173,6 +179,50 @@ def write_grid(grid: NoiseGrid, net, out: Path, stem: str = "noise_grid") -> Pat
     )
 
 
+def contour_levels_db(grid: NoiseGrid) -> list[float]:
+    """Every :data:`CONTOUR_STEP_DB` from :data:`CONTOUR_FROM_DB` up to the grid's maximum."""
+    top = float(np.max(grid.leq_db))
+    return [float(v) for v in np.arange(CONTOUR_FROM_DB, top, CONTOUR_STEP_DB)]
+
+
+def write_geotiff(grid: NoiseGrid, net, path: Path, what: str) -> Path | None:
+    """The grid as a GeoTIFF in the local CRS; None (nothing written) without tifffile."""
+    try:
+        return gis.write_geotiff(
+            path,
+            grid.leq_db,
+            float(grid.x_m[0]),
+            float(grid.y_m[0]),
+            grid.grid_m,
+            net.projection,
+            description=what,
+            units="dB(A)",
+            tags={"scenario": net.scenario.name, "grid_m": f"{grid.grid_m:g}"},
+        )
+    except gis.GisDependencyError:
+        return None
+
+
+def write_contours(grid: NoiseGrid, net, path: Path, label: str) -> Path:
+    """The areas above each of :func:`contour_levels_db` as GeoJSON (WGS84 lon/lat)."""
+    fc = gis.contours_geojson(
+        grid.x_m,
+        grid.y_m,
+        grid.leq_db,
+        net.projection,
+        contour_levels_db(grid),
+        {"policy": label, "metric": "L_Aeq,1h above level_db, dB(A)"},
+    )
+    return atomic_write_text(path, gis.geojson_text(fc))
+
+
+def write_gis(grid: NoiseGrid, net, out: Path, label: str, suffix: str = "") -> list[Path]:
+    """GeoTIFF and contours of one map (``suffix``: "" or "_compare"); the files written."""
+    tif = write_geotiff(grid, net, out / f"noise_grid{suffix}.tif", f"L_Aeq,1h dB(A), {label}")
+    geo = write_contours(grid, net, out / f"noise_contours{suffix}.geojson", label)
+    return [p for p in (tif, geo) if p is not None]
+
+
 def grid_summary(grid: NoiseGrid, net, label: str) -> dict:
     return {
         "policy": label,
@@ -183,8 +233,7 @@ def grid_summary(grid: NoiseGrid, net, label: str) -> dict:
         "area_above_km2": {f"{t:g}": grid.area_above_km2(t) for t in THRESHOLDS_DB},
         "projection": {
             "type": "azimuthal equidistant (sphere, R = 6371 km)",
-            "lat0_deg": net.projection.lat0_deg,
-            "lon0_deg": net.projection.lon0_deg,
+            **gis.crs_metadata(net.projection),
         },
         "x0_m": float(grid.x_m[0]),
         "y0_m": float(grid.y_m[0]),
@@ -221,6 +270,8 @@ def noise_map(
         vmax=hi,
     )
     write_grid(grid, net, out)
+    written = [atomic_write_text(out / "local_crs.wkt", gis.crs_wkt(net.projection) + "\n")]
+    written += write_gis(grid, net, out, label)
     if other is not None:
         olabel = compare.meta["policy"]
         _plot(
@@ -232,7 +283,11 @@ def noise_map(
             vmax=hi,
         )
         write_grid(other, net, out, "noise_grid_compare")
+        written += write_gis(other, net, out, olabel, "_compare")
         diff = NoiseGrid(grid.x_m, grid.y_m, other.leq_db - grid.leq_db, grid_m, 0, 0.0)
+        what = f"L_Aeq,1h difference, {olabel} minus {label}, dB"
+        tif = write_geotiff(diff, net, out / "noise_grid_difference.tif", what)
+        written += [tif] if tif is not None else []
         _plot(
             diff,
             net,
@@ -251,5 +306,10 @@ def noise_map(
         table = "\n".join(lines)
         atomic_write_text(out / "areas.md", table + "\n")
         summary["areas_table"] = table
+    if not any(p.suffix == ".tif" for p in written):
+        summary["geotiff_skipped"] = (
+            "GeoTIFF not written: needs tifffile (pip install 'quietsky[gis]')"
+        )
+    summary["gis_files"] = [p.name for p in written]
     atomic_write_json(out / "noise_map.json", summary)
     return summary

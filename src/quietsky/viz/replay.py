@@ -66,13 +66,15 @@ def render_gif(
             vid, (x / 1e3, y / 1e3), ha="center", va="center", fontsize=8, weight="bold", zorder=5
         )
     ax.set_aspect("equal")
-    ax.set_xlabel("east, km")
-    ax.set_ylabel("north, km")
+    ax.set_xlabel("east of the network centre, km")
+    ax.set_ylabel("north of the network centre, km")
     layers = traj.meta["layers_ft"]
     for k, z in enumerate(layers):
         ax.plot([], [], "o", color=LAYER_COLOURS[k % len(LAYER_COLOURS)], label=f"{z:g} ft")
+    ax.plot([], [], "o", color=GROUND, label="climbing from the ground")
     ax.plot([], [], "o", mfc="none", mec="red", ms=10, label="loss of separation")
     ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
+    _map_furniture(ax)
     dots = ax.scatter([], [], s=18, zorder=4)
     rings = ax.scatter([], [], s=180, facecolors="none", edgecolors="red", lw=1.5, zorder=6)
     trails = ax.scatter([], [], s=3, c="0.4", alpha=0.5, zorder=3)
@@ -110,6 +112,39 @@ def render_gif(
     plt.close(fig)
     tmp.replace(path)
     return path
+
+
+def _scale_bar_km(span_km: float) -> float:
+    """A round scale-bar length, about an eighth of ``span_km`` or more."""
+    for km in (0.5, 1, 2, 5, 10, 20, 50, 100):
+        if km >= span_km / 8:
+            return km
+    return 100.0
+
+
+def _map_furniture(ax) -> None:
+    """North arrow (the local frame's y axis points to true north at the network centre) and a
+    scale bar, on axes in km."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    ax.annotate(
+        "N",
+        xy=(0.96, 0.97),
+        xytext=(0.96, 0.87),
+        xycoords="axes fraction",
+        ha="center",
+        va="center",
+        fontsize=9,
+        weight="bold",
+        arrowprops={"arrowstyle": "-|>", "color": "0.2"},
+    )
+    x0, x1 = ax.get_xlim()
+    km = _scale_bar_km(x1 - x0)
+    ax.add_artist(
+        AnchoredSizeBar(
+            ax.transData, km, f"{km:g} km", "lower right", frameon=False, size_vertical=0.04
+        )
+    )
 
 
 def _los_positions(traj: Trajectory, s: int, lm: np.ndarray) -> np.ndarray:
@@ -216,11 +251,24 @@ function draw(s) {
   }
   ctx.strokeStyle = "red"; ctx.lineWidth = 2;
   for (const [x, y] of D.los[s]) { ctx.beginPath(); ctx.arc(X(x), Y(y), 11, 0, 7); ctx.stroke(); }
+  furniture();
   const t = Math.round(s * D.dt), mm = String(Math.floor(t / 60)).padStart(2, "0"),
         ss = String(t % 60).padStart(2, "0");
   clock.textContent = "t = " + mm + ":" + ss + " · " + D.frames[s].length + " airborne · " +
     D.los[s].length + " LOS pairs";
   slider.value = s;
+}
+function furniture() {  // north arrow (y points to true north at the centre), scale bar
+  const km = [0.5, 1, 2, 5, 10, 20, 50, 100].find(k => k * 1000 * scale >= cv.width / 8) || 100;
+  const w = km * 1000 * scale, xr = cv.width - 20, yb = cv.height - 18;
+  ctx.strokeStyle = "#333"; ctx.fillStyle = "#333"; ctx.lineWidth = 2; ctx.beginPath();
+  ctx.moveTo(xr - w, yb - 5); ctx.lineTo(xr - w, yb); ctx.lineTo(xr, yb); ctx.lineTo(xr, yb - 5);
+  ctx.stroke(); ctx.font = "12px sans-serif"; ctx.textAlign = "center";
+  ctx.fillText(km + " km", xr - w / 2, yb - 8);
+  const nx = cv.width - 30, ny = 14;
+  ctx.beginPath(); ctx.moveTo(nx, ny); ctx.lineTo(nx - 7, ny + 22); ctx.lineTo(nx, ny + 16);
+  ctx.lineTo(nx + 7, ny + 22); ctx.closePath(); ctx.fill();
+  ctx.font = "bold 12px sans-serif"; ctx.fillText("N", nx, ny + 36);
 }
 let frame = D.start, timer = null;
 slider.oninput = () => { frame = +slider.value; draw(frame); };

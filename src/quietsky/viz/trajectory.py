@@ -7,10 +7,12 @@ A trajectory file (``.traj.npz``, compressed numpy, no pickles) holds flat array
     airborne [M] bool (False: waiting on the ground)
     los_step / los_i / los_j [L]: aircraft pairs closer than the LOS distance (3-D) at that time
     meta: JSON (scenario name, source and hash, policy, seed, decision interval, aircraft ids,
-          routes and scheduled departures, projection centre)
+          routes and scheduled departures, projection: centre, radius and CRS as a PROJ string
+          and WKT, :func:`quietsky.gis.crs_metadata`)
 
-Positions are local metres of the scenario's projection; :func:`latlon` converts. A trajectory
-has everything a renderer, the receiver-grid noise map or a BlueSky scenario export needs.
+Positions are local metres of the scenario's projection (:mod:`quietsky.gis` describes its CRS
+and exports a trajectory as CSV or GeoJSON in latitude and longitude). A trajectory has
+everything a renderer, the receiver-grid noise map or a BlueSky scenario export needs.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from quietsky import gis
 from quietsky.env.vector import EnvConfig, VectorEnv
 from quietsky.errors import QuietskyError
 from quietsky.io import atomic_write_bytes
@@ -181,7 +184,7 @@ def record_episode(
         "aircraft": list(net.ac_ids),
         "routes": [sc.routes[r].od for r in net.ac_route],
         "departure_s": net.ac_dep_time_s.tolist(),
-        "projection": {"lat0_deg": net.projection.lat0_deg, "lon0_deg": net.projection.lon0_deg},
+        "projection": gis.crs_metadata(net.projection),
         "layers_ft": list(sc.layers_ft),
         "los_distance_m": d_los,
     }
