@@ -192,6 +192,16 @@ def test_trajectory_round_trip_and_bad_files(tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"nope")
     with pytest.raises(ValueError, match="not a readable quietsky trajectory"):
         Trajectory.load(tmp_path / "bad.npz")
+    # readable but edited into values no recording has: refused, not mapped
+    z = dict(np.load(p))
+    for key, change, match in (
+        ("alt_m", lambda v: v * np.nan, "'alt_m' holds non-finite"),
+        ("ac", lambda v: v + 10**6, "'ac' names aircraft beyond the 2"),
+        ("step", lambda v: v - 5, "'step' holds values a recording cannot have"),
+    ):
+        np.savez(tmp_path / "edited.traj.npz", **{**z, key: change(z[key])})
+        with pytest.raises(ValueError, match=match):
+            Trajectory.load(tmp_path / "edited.traj.npz")
 
 
 def test_noise_map_compare_cli(tmp_path, city):

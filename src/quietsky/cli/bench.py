@@ -177,7 +177,7 @@ def cmd_bench_soak(args) -> int:
         objs = samples[-1]["objects"] - samples[0]["objects"]
         print(
             f"{phase}: RSS {samples[0]['rss_mb']:.1f} -> {samples[-1]['rss_mb']:.1f} MB; "
-            f"growth {first:.1f} KB/episode in the first half, {second:.1f} in the second; "
+            f"growth {_kb(first)} KB/episode in the first half, {_kb(second)} in the second; "
             f"Python objects {objs:+,} from the first block to the last"
         )
     return 0
@@ -227,3 +227,8 @@ def cmd_bench_scale(args) -> int:
         plot_scale(rows, exponent, out)
         print(f"written to {out}/ (scale.csv, scale.json, scale.md, scale.png, scale.svg)")
     return 0
+
+
+def _kb(v: float) -> str:
+    """A growth rate, or n/a where a phase had too few blocks to measure one."""
+    return "n/a" if v != v else f"{v:.1f}"

@@ -120,7 +120,31 @@ class Trajectory:
         missing = [k for k in need if k not in meta]
         if missing:
             raise TrajectoryError(f"{p}: metadata lacks {', '.join(missing)}")
+        _check_values(p, arrays, meta)
         return cls(meta=meta, **arrays)
+
+
+def _check_values(p: Path, a: dict, meta: dict) -> None:
+    """Values a recorder can write: finite positions, aircraft and LOS indices within the
+    roster, steps not negative (a file edited into nonsense is refused, not mapped)."""
+    for k in ("x_m", "y_m", "alt_m"):
+        if not np.issubdtype(a[k].dtype, np.floating) or not np.isfinite(a[k]).all():
+            raise TrajectoryError(
+                f"{p}: '{k}' holds non-finite or non-numeric values; the file is damaged"
+            )
+    roster = meta["aircraft"]  # the aircraft ids, in index order
+    n = len(roster) if isinstance(roster, list) else -1
+    for k in ("ac", "los_i", "los_j", "step", "los_step"):
+        v = a[k]
+        if not np.issubdtype(v.dtype, np.integer) or (v.size and v.min() < 0):
+            raise TrajectoryError(
+                f"{p}: '{k}' holds values a recording cannot have; the file is damaged"
+            )
+    for k in ("ac", "los_i", "los_j"):
+        if a[k].size and a[k].max() >= n:
+            raise TrajectoryError(
+                f"{p}: '{k}' names aircraft beyond the {n} of the recording; the file is damaged"
+            )
 
 
 def record_episode(
