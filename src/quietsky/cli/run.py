@@ -7,6 +7,7 @@ from pathlib import Path
 
 from quietsky.cli import args as A
 from quietsky.cli.tables import print_summary
+from quietsky.logs import LOG
 
 
 def cmd_simulate(args) -> int:
@@ -89,6 +90,12 @@ def cmd_plan(args) -> int:
 
     out = A.out_file(args.out)
     net = build_network(load_scenario(args.scenario))
+    LOG.info(
+        "planning %d flights with %s%s ...",
+        net.num_aircraft,
+        args.method,
+        f" (time limit {args.time_limit:g} s)" if args.method == "milp" else "",
+    )
     plan, seconds = make_plan(
         net,
         args.method,
