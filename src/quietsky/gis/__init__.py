@@ -29,7 +29,6 @@ pyproj (:func:`projection_error`) and tifffile (:func:`write_geotiff`) are the `
 imported only where they are used.
 """
 
-
 from quietsky.gis.crs import (
     COORD_DECIMALS,
     WGS84_A_M,

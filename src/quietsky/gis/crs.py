@@ -3,12 +3,10 @@ WGS84 geodesic; the optional-dependency check of the GIS outputs."""
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from quietsky.errors import QuietskyError
 from quietsky.geometry import LocalProjection, haversine_m
-
 
 WGS84_A_M = 6_378_137.0  # WGS84 semi-major axis
 WGS84_F = 1.0 / 298.257223563  # WGS84 flattening

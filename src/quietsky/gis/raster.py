@@ -11,7 +11,6 @@ from quietsky.geometry import LocalProjection
 from quietsky.gis.crs import _require, crs_proj
 from quietsky.io import atomic_write_bytes
 
-
 # -- GeoTIFF ---------------------------------------------------------------------------------------
 
 # GeoKey ids and codes (OGC GeoTIFF 1.1, annex of key and code values)
