@@ -1,9 +1,15 @@
+import math
+from bisect import bisect_right, insort
+
 import numpy as np
 import pytest
 
 from quietsky.cli import main
 from quietsky.dcb import check_plan, delay_metrics, ground_delays, node_passages
+from quietsky.dcb.nodes import network_nodes, route_nodes
 from quietsky.dcb.rbs import ration_by_schedule
+from quietsky.network import build_network
+from quietsky.scenario import load_scenario
 from quietsky.sim.core import SimConfig
 from tests.test_sim import episode, same
 
@@ -61,6 +67,105 @@ def test_random_plans_are_feasible_and_minimal(rng, quantum):
             sub = [passages[g] for g in earlier]
             p2, n2, o2 = csr(sub)
             assert check_plan(sched[earlier], less[earlier], p2, n2, o2, h), (f, d[f])
+
+
+def _stepping_reference(sched_s, ptr, node, offset_s, headway_s, quantum_s=0.0):
+    """The first ration-by-schedule of quietsky: step past one conflicting passage at a time
+    (sorted lists per node). The busy-block version must give the same delays."""
+    eps, h = 1e-9, float(headway_s)
+    delay = np.zeros(len(sched_s))
+    taken = {}
+    for f in np.argsort(sched_s, kind="stable"):
+        mine = list(zip(node[ptr[f] : ptr[f + 1]].tolist(), offset_s[ptr[f] : ptr[f + 1]]))
+        d, moved = 0.0, True
+        while moved:
+            moved = False
+            for v, o in mine:
+                lst = taken.get(v, [])
+                base = sched_s[f] + o
+                i = bisect_right(lst, base + d - h + eps)
+                while i < len(lst) and lst[i] < base + d + h - eps:
+                    d = lst[i] + h - base
+                    if quantum_s > 0:
+                        d = math.ceil(d / quantum_s - 1e-9) * quantum_s
+                    moved = True
+                    i = bisect_right(lst, base + d - h + eps, i)
+        delay[f] = d
+        for v, o in mine:
+            insort(taken.setdefault(v, []), sched_s[f] + d + o)
+    return delay
+
+
+@pytest.mark.parametrize("quantum", [0.0, 4.0])
+def test_busy_blocks_give_the_stepping_searchs_delays(rng, quantum):
+    for k in range(60):
+        n = int(rng.integers(2, 300))
+        grid = k % 2 == 0  # integer times: passages exactly one or two headways apart
+        sched = rng.integers(0, 200, n).astype(float) if grid else rng.uniform(0, 300, n)
+        passages = []
+        for _ in range(n):
+            nodes = rng.choice(5, size=int(rng.integers(1, 4)), replace=False)
+            offs = np.sort(
+                rng.integers(0, 100, nodes.size) if grid else rng.uniform(0, 200, nodes.size)
+            )
+            passages.append(list(zip(nodes.tolist(), offs.astype(float).tolist())))
+        ptr, node, off = csr(passages)
+        h = 10.0 if grid else float(rng.uniform(5, 60))
+        got = ration_by_schedule(sched, ptr, node, off, h, quantum)
+        want = _stepping_reference(sched, ptr, node, off, h, quantum)
+        assert np.array_equal(got, want), k
+
+
+def _dense_route_nodes(net, chunk=512):
+    """The first route-node search of quietsky: every route leg against every node, densely.
+    The per-segment search must give the same nodes and distances."""
+    legs = net.route_legs_xy_m  # [R, K, 2, 2], NaN padded
+    R, K = legs.shape[:2]
+    c, radius = network_nodes(net)  # [M, 2], [M]
+    s0 = np.full((R, K), np.nan)
+    k = np.arange(K)
+    valid = k[None, :] < net.route_n_legs[:, None]
+    g = np.where(valid, net.route_leg_first[:, None] + k[None, :], 0)
+    s0[valid] = net.leg_s0_m[g[valid]]
+    nodes, dists = [], []
+    for lo in range(0, R, chunk):
+        a = legs[lo : lo + chunk, :, 0][:, :, None]  # [r, K, 1, 2]
+        b = legs[lo : lo + chunk, :, 1][:, :, None]
+        ab = b - a
+        len2 = (ab**2).sum(-1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = np.clip(((c[None, None] - a) * ab).sum(-1) / len2, 0.0, 1.0)
+        t = np.where(len2 > 0, t, 0.0)
+        p = a + t[..., None] * ab
+        d = np.hypot(*(p - c[None, None]).transpose(3, 0, 1, 2))  # [r, K, V]
+        d = np.where(np.isnan(d), np.inf, d)
+        best = np.argmin(d, axis=1)  # [r, V] closest leg
+        dmin = np.take_along_axis(d, best[:, None], axis=1)[:, 0]
+        tb = np.take_along_axis(t, best[:, None], axis=1)[:, 0]
+        s = np.take_along_axis(s0[lo : lo + chunk], best, axis=1) + tb * np.sqrt(
+            np.take_along_axis(len2, best[:, None], axis=1)[:, 0]
+        )
+        for i in range(dmin.shape[0]):
+            v = np.flatnonzero(dmin[i] < radius)
+            order = np.argsort(s[i, v], kind="stable")
+            nodes.append(v[order])
+            dists.append(s[i, v][order])
+    return nodes, dists
+
+
+@pytest.mark.parametrize("name", ["south-austin", "lakeside", "generated"])
+def test_route_nodes_per_segment_equal_the_dense_search(name, tmp_path):
+    if name == "generated":
+        from quietsky.experiments.scaling import generated_scenario
+
+        name = str(generated_scenario(25, 2.0, 3, tmp_path))
+    net = build_network(load_scenario(name))
+    got, want = route_nodes(net), _dense_route_nodes(net)
+    assert len(got[0]) == len(want[0]) == len(net.route_n_legs)
+    for a, b in zip(got[0], want[0]):
+        assert np.array_equal(a, b)
+    for a, b in zip(got[1], want[1]):
+        assert np.array_equal(a, b)
 
 
 def test_check_plan_finds_a_conflict():

@@ -46,41 +46,65 @@ def network_nodes(net) -> tuple[np.ndarray, np.ndarray]:
     return xy, radius
 
 
-def route_nodes(net, chunk: int = 512) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Per route: the nodes it passes (ordered along the route) and the along-route distance
-    (m) of the closest approach to each."""
-    legs = net.route_legs_xy_m  # [R, K, 2, 2], NaN padded
-    R, K = legs.shape[:2]
+def segment_nodes(net, chunk: int = 256):
+    """Nodes within their radius of each distinct route segment: ``(seg, node, dist_m,
+    along_m)`` for every such pair, where ``along_m`` is the distance from the segment's start
+    to the closest approach and ``dist_m`` the distance there. Segments are computed once,
+    not per route leg (routes share them)."""
     c, radius = network_nodes(net)  # [M, 2], [M]
-    s0 = np.full((R, K), np.nan)
-    k = np.arange(K)
-    valid = k[None, :] < net.route_n_legs[:, None]
-    g = np.where(valid, net.route_leg_first[:, None] + k[None, :], 0)
-    s0[valid] = net.leg_s0_m[g[valid]]
-    nodes, dists = [], []
-    for lo in range(0, R, chunk):
-        a = legs[lo : lo + chunk, :, 0][:, :, None]  # [r, K, 1, 2]
-        b = legs[lo : lo + chunk, :, 1][:, :, None]
+    A, B = net.seg_start_xy_m, net.seg_end_xy_m
+    out = ([], [], [], [])
+    for lo in range(0, len(A), chunk):
+        a, b = A[lo : lo + chunk, None], B[lo : lo + chunk, None]  # [g, 1, 2]
         ab = b - a
-        len2 = (ab**2).sum(-1)
+        len2 = (ab**2).sum(-1)  # [g, 1]
         with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.clip(((c[None, None] - a) * ab).sum(-1) / len2, 0.0, 1.0)
-        t = np.where(len2 > 0, t, 0.0)
+            t = np.clip(((c[None] - a) * ab).sum(-1) / len2, 0.0, 1.0)
+        t = np.where(len2 > 0, t, 0.0)  # [g, M]
         p = a + t[..., None] * ab
-        d = np.hypot(*(p - c[None, None]).transpose(3, 0, 1, 2))  # [r, K, V]
-        d = np.where(np.isnan(d), np.inf, d)
-        best = np.argmin(d, axis=1)  # [r, V] closest leg
-        dmin = np.take_along_axis(d, best[:, None], axis=1)[:, 0]
-        tb = np.take_along_axis(t, best[:, None], axis=1)[:, 0]
-        s = np.take_along_axis(s0[lo : lo + chunk], best, axis=1) + tb * np.sqrt(
-            np.take_along_axis(len2, best[:, None], axis=1)[:, 0]
-        )
-        for i in range(dmin.shape[0]):
-            v = np.flatnonzero(dmin[i] < radius)
-            order = np.argsort(s[i, v], kind="stable")
-            nodes.append(v[order])
-            dists.append(s[i, v][order])
-    return nodes, dists
+        d = np.hypot(*(p - c[None]).transpose(2, 0, 1))
+        g, v = np.nonzero(d < radius[None])
+        out[0].append(g + lo)
+        out[1].append(v)
+        out[2].append(d[g, v])
+        out[3].append(t[g, v] * np.sqrt(len2[g, 0]))
+    return tuple(np.concatenate(x) if x else np.zeros(0) for x in out)
+
+
+def route_nodes(net) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Per route: the nodes it passes (ordered along the route) and the along-route distance
+    (m) of the closest approach to each: of the route's legs, the one that comes closest to
+    the node (the first of equals), where it comes within the node's radius."""
+    seg, node, dist, along = segment_nodes(net)
+    R = len(net.route_n_legs)
+    # every (route, leg k, node) pair: the legs' segments' candidate nodes
+    order = np.argsort(seg, kind="stable")
+    seg, node, dist, along = seg[order], node[order], dist[order], along[order]
+    starts = np.searchsorted(seg, np.arange(len(net.seg_start_xy_m) + 1))
+    route = np.repeat(np.arange(R), net.route_n_legs)
+    k = np.arange(route.size) - np.repeat(
+        np.cumsum(net.route_n_legs) - net.route_n_legs, net.route_n_legs
+    )
+    leg = net.route_leg_first[route] + k
+    sg = net.leg_seg[leg]
+    n_pairs = starts[sg + 1] - starts[sg]
+    row = np.repeat(np.arange(leg.size), n_pairs)
+    pair = np.repeat(starts[sg], n_pairs) + (
+        np.arange(row.size) - np.repeat(np.cumsum(n_pairs) - n_pairs, n_pairs)
+    )
+    r, kk, v = route[row], k[row], node[pair]
+    s_m = net.leg_s0_m[leg[row]] + along[pair]
+    # per (route, node): the closest leg, the first of equals
+    best = np.lexsort((kk, dist[pair], v, r))
+    r, v, s_m = r[best], v[best], s_m[best]
+    first = np.ones(r.size, dtype=bool)
+    first[1:] = (r[1:] != r[:-1]) | (v[1:] != v[:-1])
+    r, v, s_m = r[first], v[first], s_m[first]
+    # along each route, by distance (ties by node index)
+    o = np.lexsort((v, s_m, r))
+    r, v, s_m = r[o], v[o], s_m[o]
+    cut = np.searchsorted(r, np.arange(1, R))
+    return list(np.split(v, cut)), list(np.split(s_m, cut))
 
 
 def node_passages(net) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from bisect import bisect_right, insort
+from bisect import bisect_left
 
 import numpy as np
 
@@ -24,16 +24,19 @@ def ration_by_schedule(
     passage of the flights served before it.
 
     ``ptr``, ``node``, ``offset_s``: the CSR passage table of :func:`quietsky.dcb.nodes.
-    node_passages`. The delay only grows while it is searched (each step moves the passage
-    past the next conflicting one at that node), so the search ends; ``headway_s <= 0`` gives
-    no delays.
+    node_passages`. Each node keeps its passages as *busy blocks*: maximal runs whose
+    forbidden intervals ``(p - h, p + h)`` overlap, as (first, last) passage times. A passage
+    time inside a block is infeasible, and the block's end ``last + h`` is the next time that
+    block allows, so the search jumps over a whole queue at once (the delay only grows, and
+    every time it skips is infeasible: the result is the smallest feasible delay, the same as
+    stepping past one passage at a time). ``headway_s <= 0`` gives no delays.
     """
     n = len(sched_s)
     delay = np.zeros(n)
     if headway_s <= 0 or n == 0:
         return delay
     h = float(headway_s)
-    taken: dict[int, list[float]] = {}
+    blocks: dict[int, tuple[list[float], list[float]]] = {}  # node -> (firsts, lasts)
     sched = np.asarray(sched_s, dtype=np.float64).tolist()
     nodes = np.asarray(node).tolist()
     offs = np.asarray(offset_s, dtype=np.float64).tolist()
@@ -45,22 +48,40 @@ def ration_by_schedule(
         while moved:  # until one pass over the nodes moves nothing
             moved = False
             for v, o in mine:
-                lst = taken.get(v)
-                if not lst:
+                blk = blocks.get(v)
+                if blk is None:
                     continue
+                firsts, lasts = blk
                 base = sched[f] + o
-                # passages in (t - h, t + h) conflict: step past each in turn
-                i = bisect_right(lst, base + d - h + _EPS)
-                while i < len(lst) and lst[i] < base + d + h - _EPS:
-                    d = lst[i] + h - base
+                t = base + d
+                # the last block starting before t (its forbidden interval opens at first - h)
+                k = bisect_left(firsts, t + h - _EPS) - 1
+                if k >= 0 and t < lasts[k] + h - _EPS:
+                    d = lasts[k] + h - base
                     if quantum_s > 0:
                         d = math.ceil(d / quantum_s - 1e-9) * quantum_s
                     moved = True
-                    i = bisect_right(lst, base + d - h + _EPS, i)
         delay[f] = d
         for v, o in mine:
-            insort(taken.setdefault(v, []), sched[f] + d + o)
+            _occupy(blocks.setdefault(v, ([], [])), sched[f] + d + o, h)
     return delay
+
+
+def _occupy(blk: tuple[list[float], list[float]], t: float, h: float) -> None:
+    """Add a (feasible) passage at ``t`` to a node's busy blocks, merging the blocks whose
+    forbidden intervals its own ``(t - h, t + h)`` overlaps."""
+    firsts, lasts = blk
+    k = bisect_left(firsts, t)  # blocks before k start before t
+    lo, hi = k, k
+    first, last = t, t
+    if k > 0 and t - lasts[k - 1] < 2 * h - 2 * _EPS:  # overlaps the block before
+        lo = k - 1
+        first = firsts[k - 1]
+    if k < len(firsts) and firsts[k] - t < 2 * h - 2 * _EPS:  # and the one after
+        hi = k + 1
+        last = lasts[k]
+    firsts[lo:hi] = [first]
+    lasts[lo:hi] = [last]
 
 
 def check_plan(
