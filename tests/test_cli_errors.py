@@ -197,3 +197,12 @@ def test_the_console_script_gives_the_same_exit_status(files):
         timeout=120,
     )
     assert p.returncode == 2 and p.stderr.startswith("error: ")
+
+
+def test_a_huge_offending_value_is_cut_in_the_message(tmp_path, capsys, crossing_path):
+    bad = tmp_path / "huge.toml"
+    huge = 'altitudes_ft = ["' + "x" * 100_000 + '"]'
+    bad.write_text(re.sub(r"altitudes_ft = \[[^\]]*\]", huge, crossing_path.read_text()))
+    code, err = run(["scenario", "validate", str(bad)], capsys)
+    assert code == 2 and "characters in all" in err
+    assert len(err.strip().splitlines()[-1]) <= 2000

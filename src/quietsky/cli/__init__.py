@@ -55,4 +55,10 @@ def _one_line(e: BaseException) -> str:
     text = str(e)
     if isinstance(e, KeyError) and len(e.args) == 1 and isinstance(e.args[0], str):
         text = e.args[0]  # KeyError's str() quotes its message
-    return " ".join(text.split())
+    line = " ".join(text.split())
+    if len(line) > MAX_MESSAGE:  # a huge offending value must not flood the terminal
+        line = f"{line[: MAX_MESSAGE - 40]} … ({len(line):,} characters in all)"
+    return line
+
+
+MAX_MESSAGE = 2000
