@@ -56,8 +56,8 @@ install-rllib: $(RLLIB_PY)
 	$(RLLIB_PY) -m pip install -q -c constraints-rllib.txt -e ".[test,rllib]"
 
 test-rllib: install-rllib
-	$(RLLIB_PY) -m pytest -m "slow or not slow" tests/test_env_gym.py tests/test_env_wrappers.py \
-		tests/test_env_parallel.py tests/test_interop_rllib.py
+	$(RLLIB_PY) -m pytest -m "slow or not slow" tests/test_env_gym.py tests/test_env_parallel.py \
+		tests/test_interop_rllib.py
 
 # Refresh constraints-rllib.txt: constraints.txt's pins with RLlib's gymnasium, then freeze.
 lock-rllib:
