@@ -189,8 +189,11 @@ class _Bar:
             self.bar.set_postfix_str(what, refresh=False)
         self.bar.update(n)
 
+    def close(self) -> None:
+        self.bar.close()
+
     def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
-        self.bar.close()
+        self.close()

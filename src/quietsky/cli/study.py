@@ -30,10 +30,8 @@ def _sweep_config(args):
 
 
 def _progress_cb(total: int, quiet: bool, label: str):
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, unit="cell", desc=label, disable=quiet, file=sys.stderr)
-    return bar, (lambda res: (bar.update(1), bar.set_postfix_str(res["cell"], refresh=False)))
+    bar = A.progress(total, "cell", label, quiet)
+    return bar, (lambda res: bar.update(1, res["cell"]))
 
 
 def cmd_sweep(args) -> int:
@@ -172,22 +170,11 @@ def cmd_reproduce(args) -> int:
 
 
 def _reproduce_beyond(args) -> int:
-    from tqdm import tqdm
-
     from quietsky.experiments.beyond import HEADWAYS, POLICIES, run_beyond
 
     out = A.out_dir(args.out or "runs/reproduce-beyond")
-    bar = tqdm(
-        total=len(POLICIES) * len(HEADWAYS),
-        unit="run",
-        desc="beyond",
-        disable=args.quiet,
-        file=sys.stderr,
-    )
-    try:
+    with A.progress(len(POLICIES) * len(HEADWAYS), "run", "beyond", args.quiet) as bar:
         run_beyond(out, args.scenario, args.episodes or 10, on_done=lambda r: bar.update(1))
-    finally:
-        bar.close()
     print((out / "beyond.md").read_text(), end="")
     print(f"written to {out}/ (beyond.csv, beyond.md, beyond.png, beyond.svg)")
     return 0
