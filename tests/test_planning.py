@@ -10,7 +10,7 @@ from quietsky.experiments.simulate import run_episodes
 from quietsky.network import build_network
 from quietsky.planning.plan import PlanPolicy, load_plan, make_plan, plan_text
 from quietsky.planning.problem import Problem, build_problem, synthetic_problem, windows_of
-from quietsky.planning.solve import evaluate, solve_greedy, solve_milp
+from quietsky.planning.solve import components, evaluate, solve_greedy, solve_milp
 from quietsky.policies import make_policy
 from quietsky.scenario import load_scenario
 from tests.builders import scenario_toml
@@ -44,6 +44,55 @@ def test_a_solve_cut_by_the_time_limit_says_so(rng):
     sol = solve_milp(p, time_limit_s=1e-4)
     assert sol.status == "time_limit"
     assert evaluate(p, sol.layer) == (pytest.approx(sol.objective), sol.slack)
+
+
+def test_components_are_solved_apart_exactly(rng):
+    # two independent halves: their separate optima make the joint optimum
+    a = synthetic_problem(rng, 12, 3, 10)
+    b = synthetic_problem(rng, 12, 3, 10)
+    joint = Problem(
+        np.vstack([a.cost, b.cost]),
+        a.windows + tuple(w + 12 for w in b.windows),
+        max(a.penalty, b.penalty),
+        10.0,
+    )
+    label = components(24, joint.windows)
+    assert not set(label[:12]) & set(label[12:])
+    m = solve_milp(joint)
+    assert m.status == "optimal"
+    for part, lo in ((a, 0), (b, 12)):
+        sub = solve_milp(Problem(part.cost, part.windows, joint.penalty, 10.0))
+        assert evaluate(part, m.layer[lo : lo + 12])[0] == pytest.approx(
+            evaluate(part, sub.layer)[0]
+        )
+
+
+def banded_problem(rng, flights, layers=3):
+    """Flights in time order, each window a few consecutive flights (like a busy node)."""
+    cost = rng.uniform(1, 5, (flights, 1)) * np.linspace(3.0, 1.0, layers)[None, :]
+    starts = np.sort(rng.integers(0, flights - 3, flights))
+    ws = tuple(np.arange(s, s + int(rng.integers(2, 5))) for s in starts)
+    return Problem(cost, ws, 1000.0 * float(cost.max()), 10.0, np.arange(flights, dtype=float))
+
+
+def test_blocks_keep_the_fixed_flights_slack_and_never_lose_to_greedy(rng):
+    for _ in range(20):
+        p = banded_problem(rng, int(rng.integers(30, 90)))
+        whole = solve_milp(p)
+        blocks = solve_milp(p, block_flights=10)
+        greedy = solve_greedy(p)
+        assert whole.status == "optimal" and blocks.status == "blocks"
+        for sol in (whole, blocks):
+            assert evaluate(p, sol.layer) == (pytest.approx(sol.objective), sol.slack)
+        assert whole.objective <= blocks.objective + 1e-6 * abs(blocks.objective)
+        assert blocks.objective <= greedy.objective + 1e-6 * abs(greedy.objective)
+
+
+def test_a_node_limited_solve_is_deterministic_and_says_so(rng):
+    p = synthetic_problem(rng, 30, 5, 60, size=6)  # a root node far from optimal
+    a = solve_milp(p, node_limit=1)
+    b = solve_milp(p, node_limit=1)
+    assert a.status == "node_limit" and np.array_equal(a.layer, b.layer)
 
 
 def test_plans_are_byte_identical(sa_net):

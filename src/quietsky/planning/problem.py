@@ -32,6 +32,7 @@ class Problem:
     windows: tuple[np.ndarray, ...]  # flight indices of each window (sorted, size >= 2)
     penalty: float  # cost of one unit of slack (one extra flight on a layer in a window)
     headway_s: float
+    order_s: np.ndarray | None = None  # [F] time key (e.g. departure) for the MILP's blocks
 
     @property
     def num_flights(self) -> int:
@@ -51,7 +52,9 @@ def default_headway_s(net) -> float:
 def route_zones(net) -> list[np.ndarray]:
     """Per route: the distinct zones (clean protocol) it flies through."""
     route = (net.zb_key_m // net.route_key_spacing_m).astype(np.int64)
-    return [np.unique(net.zb_zone[route == r]) for r in range(net.num_routes)]
+    pairs = np.unique(np.stack([route, net.zb_zone.astype(np.int64)], axis=1), axis=0)
+    cut = np.searchsorted(pairs[:, 0], np.arange(1, net.num_routes))
+    return np.split(pairs[:, 1], cut)
 
 
 def noise_cost(net, weights: str = "ones") -> np.ndarray:
@@ -128,7 +131,7 @@ def build_problem(
     flight = np.repeat(np.arange(net.num_aircraft), np.diff(ptr))
     windows = node_windows(node, sched[flight] + off, flight, h)
     penalty = 1000.0 * float(cost.max(initial=1.0))
-    return Problem(cost, tuple(windows), penalty, h)
+    return Problem(cost, tuple(windows), penalty, h, sched.copy())
 
 
 def synthetic_problem(rng, flights: int, layers: int, windows: int, size: int = 4) -> Problem:
