@@ -3,7 +3,7 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install -q -c constraints.txt
-ALL_EXTRAS := test,bluesky,ray,torchrl,supersuit,gis,dev
+ALL_EXTRAS := test,bluesky,ray,torchrl,supersuit,gis,fast,dev
 
 .PHONY: install install-run install-rllib demo test test-slow test-rllib lock-rllib test-all test-latest test-compat test-wheel lock lint bench clean
 

@@ -213,3 +213,99 @@ def test_bad_dcb_flag_exits_2(capsys):
         main(["simulate", "--dcb", "-3"])
     assert e.value.code == 2
     assert "--dcb" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("quantum", [0.0, 4.0])
+def test_per_node_headways_fixed_passages_and_earliest_times(rng, quantum):
+    """Random instances with a headway per node (some 0), fixed passages and an earliest
+    time: feasible (the checker), never before the earliest time, and minimal."""
+    for _ in range(60):
+        n, n_nodes = int(rng.integers(2, 30)), 5
+        sched = np.round(rng.uniform(0, 400, n), 1)
+        passages = []
+        for _ in range(n):
+            nodes = rng.choice(n_nodes, size=int(rng.integers(1, 4)), replace=False)
+            passages.append(list(zip(nodes.tolist(), np.sort(rng.uniform(0, 200, nodes.size)))))
+        ptr, node, off = csr(passages)
+        h = rng.uniform(0, 40, n_nodes)
+        h[0] = 0.0  # node 0 has no limit
+        fn, ft = rng.integers(0, n_nodes, 8), rng.uniform(0, 500, 8)
+        early = float(rng.uniform(0, 300))
+        kw = dict(earliest_s=np.full(n, early), fixed_node=fn, fixed_t=ft)
+        d = ration_by_schedule(sched, ptr, node, off, h, quantum, **kw)
+        assert check_plan(sched, d, ptr, node, off, h, fn, ft) == []
+        assert (sched + d >= early - 1e-9).all()
+        order = np.argsort(sched, kind="stable")
+        rank = np.empty(n, dtype=np.int64)
+        rank[order] = np.arange(n)
+        step = quantum or 1e-3
+        for f in np.flatnonzero(sched + d - step >= early - 1e-9):
+            if d[f] < step:
+                continue
+            less = d.copy()
+            less[f] = d[f] - step
+            earlier = [g for g in range(n) if rank[g] < rank[f]] + [f]
+            p2, n2, o2 = csr([passages[g] for g in earlier])
+            assert check_plan(sched[earlier], less[earlier], p2, n2, o2, h, fn, ft), (f, d[f])
+
+
+def test_a_node_without_a_limit_delays_nobody():
+    ptr, node, off = csr([[(0, 0.0), (1, 5.0)], [(0, 0.0), (1, 5.0)]])
+    d = ration_by_schedule(np.zeros(2), ptr, node, off, np.array([0.0, 30.0]))
+    np.testing.assert_allclose(d, [0.0, 30.0])
+    d = ration_by_schedule(np.zeros(2), ptr, node, off, np.array([30.0, 0.0]))
+    np.testing.assert_allclose(d, [0.0, 30.0])
+    assert not ration_by_schedule(np.zeros(2), ptr, node, off, np.zeros(2)).any()
+
+
+def test_check_plan_sees_fixed_passages():
+    ptr, node, off = csr([[(0, 0.0)]])
+    assert check_plan(np.zeros(1), np.zeros(1), ptr, node, off, 10.0, [0], [4.0])
+    assert check_plan(np.zeros(1), np.array([14.0]), ptr, node, off, 10.0, [0], [4.0]) == []
+    # two fixed passages too close are nobody's fault
+    assert check_plan(np.zeros(1), np.array([30.0]), ptr, node, off, 10.0, [0, 0], [0, 1]) == []
+
+
+def test_node_headways_groups_then_vertiports(crossing_path):
+    from quietsky.dcb import node_headways
+    from quietsky.errors import ConfigError
+
+    net = build_network(load_scenario(str(crossing_path)))
+    V = net.num_vertiports
+    M = network_nodes(net)[1].size
+    assert M == V + 1  # the two routes cross outside the vertiports
+    h = node_headways(net, 10.0)
+    assert h.shape == (M,) and (h == 10.0).all()
+    ids = [v.id for v in net.scenario.vertiports]
+    h = node_headways(net, 10.0, [(ids[2], 30.0), ("vertiports", 5.0), ("crossings", 0.0)])
+    assert h[2] == 30.0 and (np.delete(h[:V], 2) == 5.0).all() and (h[V:] == 0.0).all()
+    with pytest.raises(ConfigError, match="'nowhere' is neither a group"):
+        node_headways(net, 10.0, [("nowhere", 3.0)])
+
+
+def test_sim_with_node_headways_keeps_each_nodes_headway(sa_net):
+    from quietsky.dcb import node_headways
+
+    ids = [v.id for v in sa_net.scenario.vertiports]
+    nodes = (("vertiports", 4.0), (ids[0], 40.0))
+    cfg = SimConfig(dcb_headway_s=8.0, dcb_nodes=nodes)
+    sim, (res,) = episode(sa_net, 1, cfg)
+    h = node_headways(sa_net, 8.0, nodes)
+    ptr, node, off = node_passages(sa_net)
+    delay = sim.state.dcb_delay_s[0]
+    assert check_plan(sa_net.ac_dep_time_s, delay, ptr, node, off, h) == []
+    assert check_plan(sa_net.ac_dep_time_s, delay, ptr, node, off, 40.0)  # not everywhere
+    assert res["scalars"]["dcb_delay_total_s"] == delay.sum() > 0
+
+
+def test_dcb_node_flag_and_its_errors(capsys):
+    argv = ["simulate", "--episodes", "1", "--num-envs", "1", "--quiet"]
+    assert main([*argv, "--dcb", "6", "--dcb-node", "DT=20", "--dcb-node", "crossings=0"]) == 0
+    assert "DCB headway 6 s, DT 20 s, crossings 0 s" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as e:
+        main([*argv, "--dcb-node", "DT"])
+    assert e.value.code == 2 and "NAME=SECONDS" in capsys.readouterr().err
+    assert main([*argv, "--dcb-node", "Nowhere=5"]) == 2
+    assert "'Nowhere' is neither a group" in capsys.readouterr().err
+    assert main([*argv, "--dcb-replan", "60"]) == 2
+    assert "dcb_replan_s needs a DCB headway" in capsys.readouterr().err

@@ -14,6 +14,7 @@ import pytest
 from quietsky import metrics as M
 from quietsky.sim.core import SimConfig, Simulator
 from quietsky.sim.separation import los_in_interval
+from quietsky.sim.state import SCHEDULE_FIELDS
 from tests.test_separation import slow_paths_intersect, slow_remaining_path
 
 D = 150.0
@@ -141,6 +142,8 @@ def permute_slots(sim, perm):
     A = st.max_aircraft
     for f in fields(st):
         v = getattr(st, f.name)
+        if f.name in SCHEDULE_FIELDS:  # per scheduled aircraft, not per slot
+            continue
         if isinstance(v, np.ndarray) and v.shape[:2] == (sim.num_envs, A) and v.ndim == 2:
             setattr(st, f.name, v[:, perm].copy())
     inv = np.argsort(perm)

@@ -76,6 +76,38 @@ def rho_or_range(text: str) -> float | tuple[float, float]:
     return (lo, hi)
 
 
+def dcb_node(text: str) -> tuple[str, float]:
+    """An argparse type: ``NAME=SECONDS``, a DCB headway for one node or group of nodes."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(
+            f"expected NAME=SECONDS (NAME: vertiports, crossings or a vertiport id), got {text!r}"
+        )
+    return name.strip(), float_in(0.0, 3600.0, lo_open=False)(value)
+
+
+def dcb_env(args) -> dict:
+    """The EnvConfig DCB fields the command line gives (``--dcb``, ``--dcb-node``,
+    ``--dcb-replan``); empty when it gives none (the policy's own env decides)."""
+    out = {}
+    if getattr(args, "dcb", None) is not None:
+        out["dcb_headway_s"] = float(args.dcb)
+    if getattr(args, "dcb_node", None):
+        out["dcb_nodes"] = tuple(args.dcb_node)
+    if getattr(args, "dcb_replan", None):
+        out["dcb_replan_s"] = float(args.dcb_replan)
+    return out
+
+
+def dcb_text(env) -> str:
+    """`` · DCB ...`` for a run header, empty without DCB."""
+    if not env.sim.dcb:
+        return ""
+    nodes = "".join(f", {n} {h:g} s" for n, h in env.dcb_nodes)
+    rolling = f", re-planned every {env.dcb_replan_s:g} s" if env.dcb_replan_s else ""
+    return f" · DCB headway {env.dcb_headway_s:g} s{nodes}{rolling}"
+
+
 def threads(text: str):
     from quietsky.agent.threads import parse_threads
 

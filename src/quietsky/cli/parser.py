@@ -46,14 +46,33 @@ def _scale_levels(text: str) -> tuple[tuple[float, int], ...]:
     return tuple(out)
 
 
-def _dcb(p) -> None:
+def _dcb(p, rolling: bool = True) -> None:
     p.add_argument(
         "--dcb",
         type=A.float_in(0.0, 3600.0, lo_open=False),
         default=None,
         metavar="HEADWAY_S",
         help="ground-delay demand-capacity balancing before the episode: minimum headway in "
-        "seconds between planned passages at every vertiport (default: off)",
+        "seconds between planned passages at every node (vertiports and link crossings; "
+        "default: off)",
+    )
+    p.add_argument(
+        "--dcb-node",
+        type=A.dcb_node,
+        action="append",
+        metavar="NAME=S",
+        help="DCB headway of some nodes instead: NAME is vertiports, crossings or a vertiport "
+        "id; repeatable (default: --dcb everywhere)",
+    )
+    if not rolling:
+        return
+    p.add_argument(
+        "--dcb-replan",
+        type=A.float_in(0.0, 86_400.0),
+        default=None,
+        metavar="S",
+        help="rolling DCB: every S seconds, re-plan the flights not yet created around where "
+        "the traffic is (default: the static plan only)",
     )
 
 
@@ -263,7 +282,7 @@ def _runs(sub, baselines) -> None:
         default=0.0,
         help="weight of the climb energy (kWh) against the noise cost (default 0)",
     )
-    _dcb(pl)
+    _dcb(pl, rolling=False)
     pl.add_argument("--out", required=True, help="plan file to write (JSON)")
     pl.set_defaults(func=run.cmd_plan)
     ev = sub.add_parser("evaluate", help="evaluate a checkpoint or a baseline over episodes")

@@ -33,7 +33,7 @@ def cmd_evaluate(args) -> int:
         args.device,
         args.threads,
         args.timing,
-        args.dcb,
+        A.dcb_env(args),
     )
     env_config = run.env_config
     check_horizon(run.net, env_config)  # fail before any progress output
@@ -70,8 +70,7 @@ def cmd_evaluate(args) -> int:
         write_run(out, records, {"scenario": sc.name, "policy": run.label}, manifest(sc, config))
     print_summary(
         f"{sc.name} · {run.label} · {args.episodes} episode(s) · seed {args.seed} · "
-        f"{env_config.timing} timing · rho {env_config.rho:g}"
-        + (f" · DCB headway {env_config.dcb_headway_s:g} s" if env_config.dcb_headway_s else ""),
+        f"{env_config.timing} timing · rho {env_config.rho:g}" + A.dcb_text(env_config),
         summary,
         sc.layers_ft,
         truncated=sum(bool(r.scalars.get("truncated")) for r in records),
@@ -104,6 +103,7 @@ def cmd_plan(args) -> int:
         args.time_limit,
         args.dcb or 0.0,
         energy_weight=args.energy_weight,
+        dcb_nodes=tuple(args.dcb_node or ()),
     )
     atomic_write_text(out, plan_text(plan))
     counts = [0] * net.num_layers
@@ -112,7 +112,8 @@ def cmd_plan(args) -> int:
     print(
         f"{net.scenario.name} · {args.method} plan · headway {plan['headway_s']:.2f} s · "
         f"{plan['windows']} windows · {net.num_aircraft} flights"
-        + (f" · after DCB at {args.dcb:g} s" if args.dcb else "")
+        + (f" · after DCB at {args.dcb or 0:g} s" if args.dcb or args.dcb_node else "")
+        + "".join(f", {n} {h:g} s" for n, h in args.dcb_node or ())
     )
     print(
         f"  status {plan['status']}; objective {plan['objective']:.2f} (slack {plan['slack']}); "
@@ -139,8 +140,7 @@ def cmd_train(args) -> int:
     extra = {"rho_input": True, "rho_range": args.rho} if conditioned else {}
     if args.energy_weight:
         extra.update(energy_weight=args.energy_weight, energy_term=args.energy_term)
-    if args.dcb:
-        extra["dcb_headway_s"] = args.dcb
+    extra.update(A.dcb_env(args))
     rho = 0.5 * (args.rho[0] + args.rho[1]) if conditioned else args.rho
     cfg = make_train_config(
         rho, args.preset, args.seed, args.env_preset, args.threads, scenario=args.scenario, **extra

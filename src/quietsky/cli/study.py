@@ -25,7 +25,7 @@ def _sweep_config(args):
         conditioned=getattr(args, "conditioned", False),
         conditioned_updates=getattr(args, "conditioned_updates", None),
         snapshot_every=getattr(args, "snapshot_every", None),
-        dcb_headway_s=getattr(args, "dcb", None) or 0.0,
+        **{k: v for k, v in A.dcb_env(args).items()},
     )
 
 

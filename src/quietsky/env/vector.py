@@ -101,7 +101,8 @@ from quietsky.network import build_network
 from quietsky.noise import npd_curve
 from quietsky.registry import ALIASES, ENV_ID, REGISTRY
 from quietsky.scenario import load_scenario
-from quietsky.sim.core import SIM_PRESETS, SimConfig, Simulator
+from quietsky.sim.core import SIM_PRESETS, SimConfig, Simulator, check_dcb_nodes
+from quietsky.sim.state import LATER_STATE_FIELDS
 
 MASKED_ACTION_MODES = ("hold", "error")
 BACKENDS = ("builtin", "bluesky")
@@ -132,8 +133,12 @@ class EnvConfig:
     # energy (reward.py): the weight of the energy term (0: the two-weight reward) and its kind
     energy_weight: float = 0.0
     energy_term: str = "power"  # "power" (battery energy above level flight) | "per-climb"
-    # ground-delay DCB before the episode (quietsky.dcb): node headway in s, 0 = off
+    # ground-delay DCB before the episode (quietsky.dcb): node headway in s, 0 = off; per-node
+    # overrides ((name, s) pairs: "vertiports", "crossings" or a vertiport id); the rolling
+    # re-plan interval in s (0 = static plan). See SimConfig.
     dcb_headway_s: float = 0.0
+    dcb_nodes: tuple[tuple[str, float], ...] = ()
+    dcb_replan_s: float = 0.0
 
     def __post_init__(self) -> None:
         rho = self.rho
@@ -185,7 +190,12 @@ class EnvConfig:
             raise ConfigError(f"lambda_sep must be >= 0, got {self.lambda_sep!r}")
         if isinstance(self.dcb_headway_s, bool) or not isinstance(self.dcb_headway_s, (int, float)):
             raise ConfigError(f"dcb_headway_s must be a number, got {self.dcb_headway_s!r}")
-        self.sim  # validates dcb_headway_s (SimConfig)  # noqa: B018
+        for name in ("dcb_replan_s",):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ConfigError(f"{name} must be a number, got {v!r}")
+        object.__setattr__(self, "dcb_nodes", check_dcb_nodes(self.dcb_nodes))
+        self.sim  # validates the DCB fields (SimConfig)  # noqa: B018
 
     @property
     def observation(self) -> ObservationConfig:
@@ -203,6 +213,8 @@ class EnvConfig:
             SIM_PRESETS[self.timing],
             max_episode_s=self.max_episode_s,
             dcb_headway_s=float(self.dcb_headway_s),
+            dcb_nodes=self.dcb_nodes,
+            dcb_replan_s=float(self.dcb_replan_s),
         )
 
     def with_(self, **changes) -> EnvConfig:
@@ -392,7 +404,13 @@ class VectorEnv:
 
     def set_state(self, state: dict[str, np.ndarray]) -> Observation:
         """Restore :meth:`get_state` output; returns the current observation."""
-        for f in fields(self.sim.state):  # per-slot arrays must fit this env's allocation
+        # checkpoints written before the per-env schedule keep this env's (the static plan)
+        state_fields = [
+            f
+            for f in fields(self.sim.state)
+            if f"state.{f.name}" in state or f.name not in LATER_STATE_FIELDS
+        ]
+        for f in state_fields:  # per-slot arrays must fit this env's allocation
             cur, v = getattr(self.sim.state, f.name), np.asarray(state[f"state.{f.name}"])
             if isinstance(cur, np.ndarray) and cur.ndim == 2 and v.shape != cur.shape:
                 raise ValueError(
@@ -409,7 +427,7 @@ class VectorEnv:
                     f"metrics.{f.name} has shape {v.shape}, this env {cur.shape}: the scenario "
                     "or the number of envs differs"
                 )
-        for f in fields(self.sim.state):
+        for f in state_fields:
             v = np.asarray(state[f"state.{f.name}"])
             setattr(
                 self.sim.state, f.name, int(v.reshape(())) if f.name == "cand_age" else v.copy()

@@ -68,7 +68,7 @@ def run_beyond(
                     path.write_text(plan_text(plan))
                     name = f"plan:{path}"
                 run = resolve_run(
-                    name, scenario, greedy=True, dcb_headway_s=float(h) if h else None
+                    name, scenario, greedy=True, dcb={"dcb_headway_s": float(h)} if h else None
                 )
                 env = run.env_config.with_(scenario=scenario)
                 recs = run_episodes(run.net, run.policy, episodes, 0, min(episodes, 8), env)

@@ -92,12 +92,17 @@ class SweepConfig:
     conditioned_updates: int | None = None
     # keep best.pt every this many updates (cells/<cell>/snapshots/) for learning curves
     snapshot_every: int | None = None
-    # ground-delay DCB headway (s) of every cell's env, 0 = off (quietsky.dcb)
+    # ground-delay DCB of every cell's env (quietsky.dcb): headway (s) at every node, 0 = off;
+    # per-node overrides; rolling re-plan interval (s), 0 = the static plan
     dcb_headway_s: float = 0.0
+    dcb_nodes: tuple[tuple[str, float], ...] = ()
+    dcb_replan_s: float = 0.0
 
     def __post_init__(self) -> None:
         from quietsky.agent.ppo import PPO_PRESETS
         from quietsky.env.vector import ENV_PRESETS
+        from quietsky.errors import ConfigError
+        from quietsky.sim.core import SimConfig, check_dcb_nodes
 
         if not self.rhos:
             raise SweepError("the rho range is empty")
@@ -123,6 +128,13 @@ class SweepConfig:
         dcb = self.dcb_headway_s
         if isinstance(dcb, bool) or not isinstance(dcb, (int, float)) or not 0 <= dcb <= 3600:
             raise SweepError(f"dcb_headway_s must be in [0, 3600] s (0: off), got {dcb!r}")
+        try:
+            object.__setattr__(self, "dcb_nodes", check_dcb_nodes(self.dcb_nodes))
+            SimConfig(
+                dcb_headway_s=float(dcb), dcb_nodes=self.dcb_nodes, dcb_replan_s=self.dcb_replan_s
+            )
+        except (ConfigError, TypeError) as e:
+            raise SweepError(str(e)) from None
         if len(self.rhos) * self.seeds > MAX_SWEEP_CELLS:
             raise SweepError(
                 f"{len(self.rhos)} rho values x {self.seeds} seeds = "
@@ -160,6 +172,14 @@ class SweepConfig:
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+    def dcb_env(self) -> dict:
+        """The DCB fields of every cell's EnvConfig."""
+        return {
+            "dcb_headway_s": float(self.dcb_headway_s),
+            "dcb_nodes": self.dcb_nodes,
+            "dcb_replan_s": float(self.dcb_replan_s),
+        }
 
     @classmethod
     def from_dict(cls, d: dict) -> SweepConfig:

@@ -36,7 +36,7 @@ def resolve_run(
     device: str = "cpu",
     threads: int | None = None,
     timing: str | None = None,
-    dcb_headway_s: float | None = None,
+    dcb: dict | None = None,
 ) -> ResolvedRun:
     """``name`` -> policy, env configuration, network and a label; overrides apply to the
     policy's env (None keeps it: the checkpoint's, or the defaults for baselines)."""
@@ -45,8 +45,8 @@ def resolve_run(
         changes["scenario"] = scenario
     if timing:
         changes["timing"] = timing
-    if dcb_headway_s is not None:
-        changes["dcb_headway_s"] = float(dcb_headway_s)
+    if dcb:  # EnvConfig's DCB fields
+        changes.update(dcb)
     if rho is not None:
         changes["rho"] = rho
     if name in BASELINES or name.startswith("plan:") or name.split(":")[0] == "rh-plan":

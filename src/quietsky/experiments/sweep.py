@@ -105,9 +105,7 @@ def run_cell(
     net = build_network(load_scenario(cfg.scenario))
     n_envs = min(cfg.eval_episodes, 20)
     if cell.kind == "baseline":
-        env_cfg = ENV_PRESETS[cfg.env_preset].with_(
-            scenario=cfg.scenario, dcb_headway_s=cfg.dcb_headway_s
-        )
+        env_cfg = ENV_PRESETS[cfg.env_preset].with_(scenario=cfg.scenario, **cfg.dcb_env())
         recs = run_episodes(
             net, make_policy(cell.baseline, net), cfg.eval_episodes, cfg.eval_seed, n_envs, env_cfg
         )
@@ -151,8 +149,8 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
         lo, hi = min(cfg.rhos), max(cfg.rhos)
         extra = {"rho_input": True, "rho_range": (lo, hi)}
         rho = 0.5 * (lo + hi)
-    if cfg.dcb_headway_s:
-        extra["dcb_headway_s"] = cfg.dcb_headway_s
+    if cfg.dcb_headway_s or cfg.dcb_nodes:
+        extra.update(cfg.dcb_env())
     tcfg = make_train_config(
         rho, cfg.preset, cell.seed, cfg.env_preset, threads, scenario=cfg.scenario, **extra
     )
@@ -186,7 +184,7 @@ def _evaluate_cell(
         if target.exists() and recorded_sha(target) == sha:
             continue
         policy, ckpt_cfg = load_policy(best, greedy=(mode == "greedy"), max_threads=threads)
-        env = env_cfg or ckpt_cfg.env.with_(scenario=cfg.scenario, dcb_headway_s=cfg.dcb_headway_s)
+        env = env_cfg or ckpt_cfg.env.with_(scenario=cfg.scenario, **cfg.dcb_env())
         if conditioned:  # one rho at a time, on the same episodes as the per-rho policies
             env = env.with_(rho=rho, rho_range=None)
         recs = run_episodes(net, policy, cfg.eval_episodes, cfg.eval_seed, n_envs, env)

@@ -31,19 +31,21 @@ def make_plan(
     dcb_headway_s: float = 0.0,
     decision_interval_s: float = 4.0,
     energy_weight: float = 0.0,
+    dcb_nodes: tuple[tuple[str, float], ...] = (),
 ) -> tuple[dict, float]:
     """``(plan, solve seconds)`` for ``net``'s schedule, ground-delayed first by DCB at
-    ``dcb_headway_s`` (as the simulator will fly it with ``--dcb``) when that is > 0."""
+    ``dcb_headway_s`` with the per-node headways ``dcb_nodes`` (as the simulator will fly it
+    with ``--dcb``, ``--dcb-node``) when any is > 0."""
     from quietsky.planning.problem import build_problem
     from quietsky.planning.solve import solve_greedy, solve_milp
 
     if method not in METHODS:
         raise ConfigError(f"unknown planning method {method!r}; expected {', '.join(METHODS)}")
     sched = net.ac_dep_time_s
-    if dcb_headway_s > 0:
+    if dcb_headway_s > 0 or any(h > 0 for _, h in dcb_nodes):
         from quietsky.dcb import ground_delays
 
-        sched = sched + ground_delays(net, dcb_headway_s, decision_interval_s)
+        sched = sched + ground_delays(net, dcb_headway_s, decision_interval_s, dcb_nodes)
     problem = build_problem(net, headway_s, weights, sched, energy_weight)
     t0 = time.perf_counter()
     sol = solve_milp(problem, time_limit_s) if method == "milp" else solve_greedy(problem)
@@ -56,6 +58,7 @@ def make_plan(
         "method": method,
         "headway_s": problem.headway_s,
         "dcb_headway_s": float(dcb_headway_s),
+        **({"dcb_nodes": [list(x) for x in dcb_nodes]} if dcb_nodes else {}),
         "energy_weight": float(energy_weight),
         "weights": weights,
         "status": sol.status,

@@ -107,13 +107,14 @@ class RecedingHorizonPolicy:
     def _plan(self, e: int) -> None:
         from quietsky.planning.solve import solve_greedy, solve_milp
 
-        st, net, sim = self.sim.state, self.net, self.sim
+        st, net = self.sim.state, self.net
         t = float(st.t_s[e])
         slots = np.flatnonzero(st.used[e])
         flying = slots[st.airborne[e, slots]]
         waiting = slots[~st.airborne[e, slots]]  # held on the ground (or just arrived)
         waiting = waiting[~st.done_now[e, waiting]]
-        sched = np.flatnonzero((sim.dep_time_s <= t + self.horizon_s) & (sim.dep_time_s > t))
+        dep = st.dep_time_s[e]
+        sched = np.flatnonzero((dep <= t + self.horizon_s) & (dep > t))
         created = set(st.ac[e, slots].tolist())
         sched = np.array([f for f in sched.tolist() if f not in created], dtype=np.int64)
         flights = np.concatenate([st.ac[e, flying], st.ac[e, waiting], sched]).astype(np.int64)
@@ -133,7 +134,7 @@ class RecedingHorizonPolicy:
             dtype=np.int64,
         )
         xy[nfly:] = self.node_xy[origin] if rest.size else xy[nfly:]
-        start[nfly + waiting.size :] = sim.dep_time_s[sched]
+        start[nfly + waiting.size :] = dep[sched]
         # passages within the horizon
         pf, pn, pt = [], [], []
         for k, f in enumerate(flights.tolist()):
@@ -173,7 +174,7 @@ class RecedingHorizonPolicy:
             locked = (alt != tgt) & (alt >= net.layers_m[0] - 1e-6)
             other = np.arange(L)[None, :] != layer_now[:, None]
             cost[:nfly] += np.where(locked[:, None] & other, 10.0 * penalty, 0.0)
-        problem = Problem(cost, tuple(windows), penalty, self.headway_s)
+        problem = Problem(cost, tuple(windows), penalty, self.headway_s, start)
         if self.method == "milp":
             sol = solve_milp(problem, self.time_limit_s)
         else:

@@ -59,6 +59,25 @@ CAND_FIELDS = (
 )
 
 
+def check_dcb_nodes(nodes) -> tuple[tuple[str, float], ...]:
+    """Per-node DCB headways as a tuple of ``(name, seconds)`` pairs (from pairs or a mapping,
+    as a config file gives them), each in [0, 3600] s."""
+    items = nodes.items() if isinstance(nodes, dict) else nodes
+    out = []
+    try:
+        for name, h in items:
+            if not isinstance(name, str) or isinstance(h, bool) or not isinstance(h, (int, float)):
+                raise TypeError
+            if not 0.0 <= h <= 3600.0:
+                raise ConfigError(f"DCB headway of node {name!r} must be in [0, 3600] s, got {h!r}")
+            out.append((name, float(h)))
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"dcb_nodes must be (name, seconds) pairs or a name -> seconds table, got {nodes!r}"
+        ) from None
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """Simulator timing and capacity."""
@@ -77,9 +96,16 @@ class SimConfig:
     # departures scheduled before this time are created at it (the reference creates its
     # t = 0 departures at 4 s, spec 2.3)
     first_departure_s: float = 0.0
-    # ground-delay DCB (quietsky.dcb): minimum headway (s) between planned passages at each
-    # vertiport; 0 = off. The delays are added to the schedule before the episode.
+    # ground-delay DCB (quietsky.dcb): minimum headway (s) between planned passages at every
+    # node (vertiports and link crossings); 0 = off. The delays are added to the schedule
+    # before the episode.
     dcb_headway_s: float = 0.0
+    # per-node headways overriding it: (name, s) pairs, name "vertiports", "crossings" or a
+    # vertiport id (quietsky.dcb.node_headways)
+    dcb_nodes: tuple[tuple[str, float], ...] = ()
+    # rolling DCB: re-plan the flights not yet created every this many seconds from the env's
+    # own traffic (quietsky.dcb.rolling); 0 = the static plan only
+    dcb_replan_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -104,6 +130,19 @@ class SimConfig:
             raise ConfigError(
                 f"dcb_headway_s must be in [0, 3600] s (0 = no DCB), got {self.dcb_headway_s!r}"
             )
+        nodes = check_dcb_nodes(self.dcb_nodes)
+        object.__setattr__(self, "dcb_nodes", nodes)
+        if not (0.0 <= self.dcb_replan_s <= 86_400.0):
+            raise ConfigError(
+                f"dcb_replan_s must be in [0, 86400] s (0 = static DCB), got {self.dcb_replan_s!r}"
+            )
+        if self.dcb_replan_s and not self.dcb:
+            raise ConfigError("dcb_replan_s needs a DCB headway (dcb_headway_s or dcb_nodes)")
+
+    @property
+    def dcb(self) -> bool:
+        """Whether DCB plans ground delays at all."""
+        return self.dcb_headway_s > 0 or any(h > 0 for _, h in self.dcb_nodes)
 
     @property
     def dt_s(self) -> float:
@@ -169,13 +208,19 @@ class Simulator:
         self.step_energy_change_j = np.zeros((num_envs, self.max_aircraft))
         self.began_climb = np.zeros((num_envs, self.max_aircraft), dtype=bool)
         self.antic_factor = np.abs(np.tan(0.5 * np.maximum(net.leg_turn_rad, MIN_TURN_RAD)))
-        # the schedule, ground-delayed by DCB when asked; created in order of these times
+        # the schedule, ground-delayed by DCB when asked; created in order of these times (the
+        # static plan; each env's copy lives in the state, where a rolling DCB re-plans it)
         self.dcb_delay_s = np.zeros(net.num_aircraft)
-        if self.config.dcb_headway_s > 0:
-            from quietsky.dcb import ground_delays
+        if self.config.dcb:
+            from quietsky.dcb import node_headways, node_passages, ration_by_schedule
 
-            self.dcb_delay_s = ground_delays(
-                net, self.config.dcb_headway_s, self.config.decision_interval_s
+            self.dcb_passages = node_passages(net)
+            self.dcb_node_h = node_headways(net, self.config.dcb_headway_s, self.config.dcb_nodes)
+            self.dcb_delay_s = ration_by_schedule(
+                net.ac_dep_time_s,
+                *self.dcb_passages,
+                self.dcb_node_h,
+                self.config.decision_interval_s,
             )
         due = net.ac_dep_time_s + self.dcb_delay_s
         self.dep_time_s = np.maximum(due, self.config.first_departure_s)  # per aircraft
@@ -196,7 +241,7 @@ class Simulator:
             if neighbour_radius_m
             else sep.los_distance_m + 2.0 * perf.max_vertical_speed_mps * T * skin + 1.0
         )
-        self.state: WorldState = allocate(num_envs, self.max_aircraft)
+        self.state: WorldState = allocate(num_envs, self.max_aircraft, net.num_aircraft)
         self._window: int | None = None
         self.metrics: M.MetricsState = M.allocate_metrics(
             num_envs, self.max_aircraft, net.num_zones, net.num_layers, net.num_aircraft
@@ -209,6 +254,10 @@ class Simulator:
         envs = np.ones(self.num_envs, dtype=bool) if envs is None else np.asarray(envs, dtype=bool)
         self._on_reset(envs)
         reset_envs(self.state, envs)
+        st = self.state
+        st.dep_time_s[envs], st.dcb_delay_s[envs] = self.dep_time_s, self.dcb_delay_s
+        st.dep_order[envs], st.dep_sorted_s[envs] = self.dep_order, self.dep_sorted_s
+        st.next_replan_s[envs] = self.config.dcb_replan_s or np.inf
         self._window = None
         M.reset_metrics(self.metrics, envs)
         self._traffic(envs)
@@ -235,10 +284,10 @@ class Simulator:
         open_ = np.flatnonzero(self.metrics.visit_zone[e] >= 0)
         M.close_passages(self.metrics, np.full(open_.size, e), open_)
         res = M.episode_summary(self.metrics, e, self.net, float(st.t_s[e]), bool(st.truncated[e]))
-        if self.config.dcb_headway_s > 0:
+        if self.config.dcb:
             from quietsky.dcb import delay_metrics
 
-            res["scalars"].update(delay_metrics(self.dcb_delay_s))
+            res["scalars"].update(delay_metrics(st.dcb_delay_s[e]))
         return res
 
     # -- the step ------------------------------------------------------------------------------
@@ -580,9 +629,11 @@ class Simulator:
     def _traffic(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Create due departures and release holds; returns the slots that took off."""
         st = self.state
-        e, a = spawn_departures(
-            st, self.dep_sorted_s, self.net, envs & ~st.finished, self.dep_order
-        )
+        if self.config.dcb_replan_s:
+            for e in np.flatnonzero(envs & ~st.finished & (st.t_s >= st.next_replan_s - 1e-9)):
+                self._replan_dcb(int(e))
+                st.next_replan_s[e] += self.config.dcb_replan_s
+        e, a = spawn_departures(st, st.dep_sorted_s, self.net, envs & ~st.finished, st.dep_order)
         if e.size:
             self._window = None
         M.clear_slot_metrics(self.metrics, e, a)
@@ -594,7 +645,7 @@ class Simulator:
         )
         if e.size:
             ac = st.ac[e, a]
-            self.metrics.hold_time_s[e, ac] = st.t_s[e] - self.dep_time_s[ac]
+            self.metrics.hold_time_s[e, ac] = st.t_s[e] - st.dep_time_s[e, ac]
             if self.config.takeoff == "north":
                 st.hdg_rad[e, a], st.ux[e, a], st.uy[e, a] = 0.0, 0.0, 1.0
                 st.north_step[e, a] = True
@@ -606,6 +657,37 @@ class Simulator:
                 st.switch_s_m[e, a] = self._switch_s(st.leg[e, a], np.zeros(e.size))
             self._on_takeoffs(e, a)
         return e, a
+
+    def _replan_dcb(self, e: int) -> None:
+        """Rolling DCB in env ``e``: re-plan the ground delays of its flights not yet created
+        around the predicted passages of those already created (quietsky.dcb.rolling)."""
+        from quietsky.dcb.rolling import predicted_passages, replan
+
+        st, net = self.state, self.net
+        now = float(st.t_s[e])
+        k = int(st.next_dep[e])
+        pending = st.dep_order[e, k:]
+        if pending.size == 0:
+            return
+        hi = self.window()
+        slots = np.flatnonzero(st.used[e, :hi] & ~st.done_now[e, :hi])
+        speed = net.scenario.performance.cruise_cas_kt * KT_TO_MPS
+        ptr, node, offset = self.dcb_passages
+        fixed = predicted_passages(
+            ptr, node, offset, st.ac[e, slots], st.s_m[e, slots], now, speed,
+            now - float(self.dcb_node_h.max()),
+        )  # fmt: skip
+        sched = net.ac_dep_time_s
+        delay = replan(
+            sched, pending, ptr, node, offset, self.dcb_node_h, now,
+            self.config.decision_interval_s, *fixed,
+        )  # fmt: skip
+        st.dcb_delay_s[e, pending] = delay
+        t_dep = np.maximum(sched[pending] + delay, self.config.first_departure_s)
+        st.dep_time_s[e, pending] = t_dep
+        order = np.lexsort((pending, t_dep))
+        st.dep_order[e, k:] = pending[order]
+        st.dep_sorted_s[e, k:] = t_dep[order]
 
     def _sample_paper_altitude(self, first_step: np.ndarray) -> None:
         """Reference altitude keys (spec 6.3): no sample at an aircraft's creation instant; its

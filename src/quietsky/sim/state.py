@@ -61,6 +61,13 @@ class WorldState:
     cand_dz_m: np.ndarray  # [P] altitude of i minus altitude of j at the last decision time, m
     cand_los: np.ndarray  # [P] bool, the pair was in loss of separation at the last sample
     cand_age: int  # decision steps since the list was rebuilt
+    # -- the departure schedule per env [E, N] (N scheduled aircraft): the same in every env
+    # unless a rolling DCB re-plans it from the env's own traffic ------------------------------
+    dep_time_s: np.ndarray  # [E, N] s, creation time of each scheduled aircraft
+    dep_order: np.ndarray  # [E, N] int, the aircraft in order of creation
+    dep_sorted_s: np.ndarray  # [E, N] s, the creation times in that order (ascending)
+    dcb_delay_s: np.ndarray  # [E, N] s, ground delay given by DCB
+    next_replan_s: np.ndarray  # [E] s, time of the next rolling DCB re-plan (inf: none)
 
     @property
     def num_envs(self) -> int:
@@ -129,9 +136,16 @@ _SLOT_DTYPES = {
 }
 
 
-def allocate(num_envs: int, max_aircraft: int) -> WorldState:
-    """A state with every env at t = 0 and every slot free (no departures created yet)."""
-    E, A = num_envs, max_aircraft
+#: The per-env schedule's [E, N] arrays (indexed by scheduled aircraft, not by slot).
+SCHEDULE_FIELDS = ("dep_time_s", "dep_order", "dep_sorted_s", "dcb_delay_s")
+#: Fields that checkpoints written before them lack (a restore keeps the simulator's own).
+LATER_STATE_FIELDS = (*SCHEDULE_FIELDS, "next_replan_s")
+
+
+def allocate(num_envs: int, max_aircraft: int, num_flights: int = 0) -> WorldState:
+    """A state with every env at t = 0 and every slot free (no departures created yet); the
+    schedule arrays are sized for ``num_flights`` and left for the simulator to fill."""
+    E, A, N = num_envs, max_aircraft, num_flights
     slot = {
         k: np.full((E, A), v, dtype=_SLOT_DTYPES.get(k, np.float64))
         for k, v in _SLOT_DEFAULTS.items()
@@ -153,6 +167,11 @@ def allocate(num_envs: int, max_aircraft: int) -> WorldState:
         cand_dz_m=np.zeros(0),
         cand_los=np.zeros(0, dtype=bool),
         cand_age=0,
+        dep_time_s=np.zeros((E, N)),
+        dep_order=np.zeros((E, N), dtype=np.int64),
+        dep_sorted_s=np.zeros((E, N)),
+        dcb_delay_s=np.zeros((E, N)),
+        next_replan_s=np.full(E, np.inf),
         **slot,
     )
 

@@ -31,12 +31,17 @@ def spawn_departures(
     order: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Create every departure due in ``active_envs`` [E] bool, lowest free slot first;
-    ``dep_time_s`` [N] (ascending) are the creation times, the k-th of them aircraft
-    ``order[k]`` of the schedule (default: the schedule's own order).
+    ``dep_time_s`` [N] or [E, N] (ascending along N: one schedule for all envs or one per env)
+    are the creation times, the k-th of them aircraft ``order[k]`` (or ``order[e, k]``) of the
+    schedule (default: the schedule's own order).
 
     Returns the slots ``(e, a)`` that were filled.
     """
-    due = np.searchsorted(dep_time_s, state.t_s + 1e-9, side="right")
+    t = state.t_s + 1e-9
+    if np.ndim(dep_time_s) == 1:
+        due = np.searchsorted(dep_time_s, t, side="right")
+    else:  # per env: the count at or before t (rows are ascending)
+        due = (dep_time_s <= t[:, None]).sum(axis=1)
     n_new = np.where(active_envs, due - state.next_dep, 0)
     if not n_new.any():
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
@@ -57,7 +62,7 @@ def spawn_departures(
     e, a = fe[take], fa[take]
     ac = state.next_dep[e] + rank[take]
     if order is not None:
-        ac = order[ac]
+        ac = order[ac] if np.ndim(order) == 1 else order[e, ac]
     route = net.ac_route[ac]
     leg = net.route_leg_first[route]
     state.used[e, a] = True
