@@ -2,9 +2,10 @@
 
     python benchmarks/bench_plan.py [--time-limit 60]
 
-South Austin (136 flights) and generated cities at traffic x10 (1,275 flights, 50 vertiports)
-and x100 (12,750 flights, 200 vertiports), seed 0, default headway (2 x the LOS distance at
-cruise speed); the MILP at the given time limit.
+South Austin (136 flights) and generated cities at traffic x10 (1,275 flights, 50 vertiports),
+x100 (12,750 flights, 200 vertiports) and x106.67 (13,600 flights: 100 x South Austin's 136),
+seed 0, default headway (2 x the LOS distance at cruise speed); the MILP with the given time
+limit as its safety net. "plan, s" is what `quietsky plan` spends: build plus MILP.
 """
 
 import argparse
@@ -23,14 +24,16 @@ from quietsky.scenario import load_scenario
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--time-limit", type=float, default=60.0)
-    ap.add_argument("--levels", default="10:50,100:200", help="generated TRAFFIC:VERTIPORTS")
+    ap.add_argument(
+        "--levels", default="10:50,100:200,106.67:200", help="generated TRAFFIC:VERTIPORTS"
+    )
     args = ap.parse_args()
     print(f"layer-assignment planning · MILP time limit {args.time_limit:g} s · {machine()}")
     print(
         "| network | flights | windows | build, s | greedy, s | greedy slack | MILP, s "
-        "| MILP status | MILP slack | MILP / greedy objective |"
+        "| plan, s | MILP status | MILP slack | MILP / greedy objective |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
         levels = [level.split(":") for level in args.levels.split(",")]
         for name, path in benchmark_networks(levels, Path(tmp)):
@@ -44,7 +47,8 @@ def main() -> int:
             t3 = time.perf_counter()
             print(
                 f"| {name} | {net.num_aircraft:,} | {len(p.windows):,} | {t1 - t0:.2f} "
-                f"| {t2 - t1:.2f} | {g.slack:,} | {t3 - t2:.2f} | {m.status} | {m.slack:,} "
+                f"| {t2 - t1:.2f} | {g.slack:,} | {t3 - t2:.2f} | {t1 - t0 + t3 - t2:.2f} "
+                f"| {m.status} | {m.slack:,} "
                 f"| {m.objective / g.objective:.3f} |",
                 flush=True,
             )
