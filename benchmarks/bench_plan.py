@@ -3,9 +3,12 @@
     python benchmarks/bench_plan.py [--time-limit 60]
 
 South Austin (136 flights) and generated cities at traffic x10 (1,275 flights, 50 vertiports),
-x100 (12,750 flights, 200 vertiports) and x106.67 (13,600 flights: 100 x South Austin's 136),
+x10.667 (1,360 flights: 10 x South Austin's 136), x100 (12,750 flights, 200 vertiports) and
+x106.67 (13,600 flights: 100 x South Austin's),
 seed 0, default headway (2 x the LOS distance at cruise speed); the MILP with the given time
-limit as its safety net. "plan, s" is what `quietsky plan` spends: build plus MILP.
+limit as its safety net. "plan, s" is what `quietsky plan` spends: build plus MILP. Then the
+receding-horizon planner's seconds per re-plan: a whole South Austin episode, and the first
+``--replan-s`` simulated seconds (default 1,200) of an episode of each generated city.
 """
 
 import argparse
@@ -25,8 +28,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument(
-        "--levels", default="10:50,100:200,106.67:200", help="generated TRAFFIC:VERTIPORTS"
+        "--levels",
+        default="10:50,10.667:50,100:200,106.67:200",
+        help="generated TRAFFIC:VERTIPORTS",
     )
+    ap.add_argument("--replan-s", type=float, default=1200.0)
     args = ap.parse_args()
     print(f"layer-assignment planning · MILP time limit {args.time_limit:g} s · {machine()}")
     print(
@@ -34,10 +40,12 @@ def main() -> int:
         "| plan, s | MILP status | MILP slack | MILP / greedy objective |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|")
+    nets = []
     with tempfile.TemporaryDirectory() as tmp:
         levels = [level.split(":") for level in args.levels.split(",")]
         for name, path in benchmark_networks(levels, Path(tmp)):
             net = build_network(load_scenario(path))
+            nets.append((name, net))
             t0 = time.perf_counter()
             p = build_problem(net)
             t1 = time.perf_counter()
@@ -52,21 +60,33 @@ def main() -> int:
                 f"| {m.objective / g.objective:.3f} |",
                 flush=True,
             )
-    replan_times(args.time_limit)
+    replan_times(nets, args.time_limit, args.replan_s)
     return 0
 
 
-def replan_times(time_limit_s: float) -> None:
-    """Seconds per re-plan of the receding-horizon planner over one South Austin episode."""
+def replan_times(nets, time_limit_s: float, replan_s: float) -> None:
+    """Seconds per re-plan of the receding-horizon planner: a whole South Austin episode, the
+    first ``replan_s`` simulated seconds of the others."""
     import numpy as np
 
-    from quietsky.env.vector import EnvConfig
-    from quietsky.experiments.simulate import run_episodes
+    from quietsky.env.vector import EnvConfig, VectorEnv
+    from quietsky.planning import solve
     from quietsky.planning.receding import RecedingHorizonPolicy
 
-    net = build_network(load_scenario("south-austin"))
-    print("\n| receding horizon, South Austin | re-plans | mean, s | max, s |")
-    print("|---|---:|---:|---:|")
+    sizes = []
+
+    def counted(f):  # note each re-plan's number of flights
+        def solver(problem, *a, **k):
+            sizes.append(problem.num_flights)
+            return f(problem, *a, **k)
+
+        return solver
+
+    solve.solve_milp, solve.solve_greedy = counted(solve.solve_milp), counted(solve.solve_greedy)
+
+    print("\n| receding horizon (MILP; greedy) | flights | re-plans | flights per re-plan, mean "
+          "/ max | MILP s per re-plan, mean / max | greedy s, mean / max |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|")
 
     class Timed(RecedingHorizonPolicy):
         def _plan(self, e):
@@ -74,12 +94,28 @@ def replan_times(time_limit_s: float) -> None:
             super()._plan(e)
             self.times.append(time.perf_counter() - t0)
 
-    for method in ("milp", "greedy"):
-        pol = Timed(net, method=method, time_limit_s=time_limit_s)
-        pol.times = []
-        run_episodes(net, pol, 1, 0, 1, EnvConfig())
-        t = pol.times
-        print(f"| {method} | {len(t)} | {np.mean(t):.3f} | {np.max(t):.3f} |")
+    for name, net in nets:
+        limit = np.inf if name == "south-austin" else replan_s
+        row = {}
+        for method in ("milp", "greedy"):
+            pol = Timed(net, method=method, time_limit_s=time_limit_s)
+            pol.times = []
+            sizes.clear()
+            env = VectorEnv(EnvConfig(), 1, network=net, autoreset=False)
+            pol.bind(env)
+            obs, _ = env.reset(seed=0)
+            pol.reset(np.ones(1, bool), [0])
+            while not env.sim.state.finished.all() and env.sim.state.t_s[0] < limit:
+                obs, *_ = env.step(pol.act(obs))
+            env.close()
+            row[method] = (np.array(pol.times), np.array(sizes))
+        t, n = row["milp"]
+        g = row["greedy"][0]
+        print(
+            f"| {name} | {net.num_aircraft:,} | {t.size} | {n.mean():.0f} / {n.max()} "
+            f"| {t.mean():.3f} / {t.max():.3f} | {g.mean():.3f} / {g.max():.3f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":
