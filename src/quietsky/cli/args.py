@@ -76,6 +76,15 @@ def rho_or_range(text: str) -> float | tuple[float, float]:
     return (lo, hi)
 
 
+def weight_list(text: str) -> tuple[float, ...]:
+    """An argparse type: a comma list of weights in [0, 1] (duplicates dropped)."""
+    parse = float_in(0.0, 1.0, lo_open=False)
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError(f"expected a comma list of weights, got {text!r}")
+    return tuple(dict.fromkeys(parse(x) for x in items))
+
+
 def dcb_node(text: str) -> tuple[str, float]:
     """An argparse type: ``NAME=SECONDS``, a DCB headway for one node or group of nodes."""
     name, sep, value = text.partition("=")

@@ -414,6 +414,21 @@ def _studies(sub) -> None:
         "interval, 10 for fast) for `quietsky curve`",
     )
     sw.add_argument(
+        "--energy-weights",
+        type=A.weight_list,
+        default=(0.0,),
+        metavar="W[,W...]",
+        help="the energy axis of a 2-D weight grid: one cell per (rho, w_E) with rho + w_E <= "
+        "1 (the separation weight is the rest; default 0: no energy term)",
+    )
+    sw.add_argument(
+        "--energy-term",
+        choices=["power", "per-climb"],
+        default="power",
+        help="power: battery energy above level flight; per-climb: the fixed penalty of 0.05 "
+        "per climb (energy weights 0.05), at every rho (default power)",
+    )
+    sw.add_argument(
         "--pretrained",
         action="store_true",
         help="evaluate the policies shipped with the package instead of training (minutes)",
@@ -426,6 +441,11 @@ def _studies(sub) -> None:
     pl = sub.add_parser("plot", help="the trade-off figures of a sweep (PNG and SVG)")
     pl.add_argument("results", help="a sweep directory (or its results.csv)")
     pl.add_argument("--out", help="figure directory (default RESULTS/figures)")
+    pl.add_argument(
+        "--vs",
+        help="a 2-D weight sweep's energy fronts against another sweep's (e.g. the per-climb "
+        "penalty's): its learned hypervolume on the same anchors",
+    )
     pl.set_defaults(func=study.cmd_plot)
 
     cv = sub.add_parser(

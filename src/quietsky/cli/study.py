@@ -26,6 +26,8 @@ def _sweep_config(args):
         conditioned_updates=getattr(args, "conditioned_updates", None),
         snapshot_every=getattr(args, "snapshot_every", None),
         **{k: v for k, v in A.dcb_env(args).items()},
+        energy_weights=getattr(args, "energy_weights", (0.0,)),
+        energy_term=getattr(args, "energy_term", "power"),
     )
 
 
@@ -55,7 +57,13 @@ def cmd_sweep(args) -> int:
     finally:
         bar.close()
     print(
-        f"sweep finished: {len(cfg.rhos)} rho x {cfg.seeds} seed(s) + "
+        f"sweep finished: {len(cfg.rhos)} rho"
+        + (
+            f" x {len(cfg.energy_weights)} energy weights ({len(cfg.grid())} on the simplex)"
+            if any(cfg.energy_weights)
+            else ""
+        )
+        + f" x {cfg.seeds} seed(s) + "
         + (f"{cfg.seeds} rho-conditioned + " if cfg.conditioned else "")
         + f"{len(cfg.baselines)} baselines -> {out}/ (results.csv, zones.csv.gz, summary.csv)"
     )
@@ -64,18 +72,28 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_plot(args) -> int:
+    from quietsky.experiments.energy_study import energy_markdown, has_energy_cells
     from quietsky.experiments.figures import plot_all
     from quietsky.experiments.report import fronts_section
     from quietsky.experiments.sweep import SweepResults
+    from quietsky.io import atomic_write_text
 
     res = SweepResults.load(args.results)  # a missing or unfinished sweep fails first
+    other = SweepResults.load(args.vs) if args.vs else None
     out = A.out_dir(args.out or Path(args.results) / "figures")
     paths = plot_all(res, out)
     print(fronts_section(res))
+    if has_energy_cells(res.config):
+        text = energy_markdown(res.rows, other.rows if other else None, args.vs)
+        atomic_write_text(out / "energy-front.md", text + "\n")
+        paths.append(out / "energy-front.md")
+        print(text)
     print(f"wrote {len(paths)} files to {out}/:")
     for p in paths:
         if p.suffix == ".png":
             print(f"  {p.stem} (.png, .svg)")
+        elif p.suffix == ".md":
+            print(f"  {p.name}")
     return 0
 
 

@@ -97,6 +97,11 @@ class SweepConfig:
     dcb_headway_s: float = 0.0
     dcb_nodes: tuple[tuple[str, float], ...] = ()
     dcb_replan_s: float = 0.0
+    # the energy axis of a 2-D weight grid: one cell per (rho, w_E, seed) with the weights
+    # (rho, w_E, 1 - rho - w_E) on the simplex (points off it are skipped); "per-climb": the
+    # fixed penalty per climb (w_E 0.05), every rho
+    energy_weights: tuple[float, ...] = (0.0,)
+    energy_term: str = "power"
 
     def __post_init__(self) -> None:
         from quietsky.agent.ppo import PPO_PRESETS
@@ -135,7 +140,8 @@ class SweepConfig:
             )
         except (ConfigError, TypeError) as e:
             raise SweepError(str(e)) from None
-        if len(self.rhos) * self.seeds > MAX_SWEEP_CELLS:
+        self._check_energy()
+        if len(self.rhos) * len(self.energy_weights) * self.seeds > MAX_SWEEP_CELLS:
             raise SweepError(
                 f"{len(self.rhos)} rho values x {self.seeds} seeds = "
                 f"{len(self.rhos) * self.seeds:,} cells, more than the limit of "
@@ -173,6 +179,38 @@ class SweepConfig:
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
+    def _check_energy(self) -> None:
+        from quietsky.env.reward import ENERGY_TERMS, PER_CLIMB_PENALTY
+
+        ws = self.energy_weights
+        if not isinstance(ws, tuple) or not ws:
+            raise SweepError(f"energy_weights must be a non-empty tuple, got {ws!r}")
+        for w in ws:
+            if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0.0 <= w <= 1.0:
+                raise SweepError(f"every energy weight must be in [0, 1], got {w!r}")
+        if self.energy_term not in ENERGY_TERMS:
+            raise SweepError(
+                f"energy_term must be one of {', '.join(ENERGY_TERMS)}, got {self.energy_term!r}"
+            )
+        if self.energy_term == "per-climb" and set(ws) - {0.0, PER_CLIMB_PENALTY}:
+            raise SweepError(
+                f"energy_term 'per-climb' is a fixed penalty of {PER_CLIMB_PENALTY} per climb: "
+                f"energy weights must be 0 or {PER_CLIMB_PENALTY}, got {ws!r}"
+            )
+        if any(ws) and (self.source == "pretrained" or self.conditioned):
+            raise SweepError(
+                "energy weights other than 0 need trained per-rho cells (not --pretrained, "
+                "not --conditioned)"
+            )
+        if not self.grid():
+            raise SweepError("no (rho, energy weight) of the grid is on the simplex rho + w_E <= 1")
+
+    def grid(self) -> list[tuple[float, float]]:
+        """The (rho, w_E) points of the training cells: energy weight by energy weight, rho by
+        rho; with the power term only those on the simplex."""
+        on = lambda r, w: self.energy_term == "per-climb" or r + w <= 1.0 + 1e-9  # noqa: E731
+        return [(r, w) for w in self.energy_weights for r in self.rhos if on(r, w)]
+
     def dcb_env(self) -> dict:
         """The DCB fields of every cell's EnvConfig."""
         return {
@@ -185,8 +223,9 @@ class SweepConfig:
     def from_dict(cls, d: dict) -> SweepConfig:
         names = {f.name for f in dataclasses.fields(cls)}
         d = {k: v for k, v in d.items() if k in names}  # sweep.json also holds the scenario hash
-        for k in ("rhos", "baselines", "eval_modes"):
-            d[k] = tuple(d[k])
+        for k in ("rhos", "baselines", "eval_modes", "energy_weights"):
+            if k in d:
+                d[k] = tuple(d[k])
         return cls(**d)
 
 
@@ -196,11 +235,13 @@ class Cell:
     rho: float | None = None
     seed: int | None = None
     baseline: str | None = None
+    energy: float = 0.0  # w_E of the reward's energy term (the 2-D weight grid)
 
     @property
     def name(self) -> str:
         if self.kind == "train":
-            return f"rho{rho_text(self.rho)}-seed{self.seed}"
+            we = f"-we{rho_text(self.energy)}" if self.energy else ""
+            return f"rho{rho_text(self.rho)}{we}-seed{self.seed}"
         if self.kind == "conditioned":
             return f"conditioned-seed{self.seed}"
         return self.baseline
@@ -285,6 +326,8 @@ def recorded_sha(path: Path) -> str | None:
 
 
 def cells_of(cfg: SweepConfig) -> list[Cell]:
-    train = [Cell("train", rho, seed) for seed in range(cfg.seeds) for rho in cfg.rhos]
+    train = [
+        Cell("train", rho, seed, energy=w) for seed in range(cfg.seeds) for rho, w in cfg.grid()
+    ]
     cond = [Cell("conditioned", None, seed) for seed in range(cfg.seeds)] if cfg.conditioned else []
     return [Cell("baseline", baseline=b) for b in cfg.baselines] + train + cond

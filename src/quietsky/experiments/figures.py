@@ -405,4 +405,8 @@ def plot_all(results: str | Path | SweepResults, out_dir: str | Path) -> list[Pa
         paths += fig_top_vs_noise(res, protocol, out, plt)
         paths += fig_los_vs_noise(res, protocol, out, plt)
     paths += fig_pareto(res, out, plt)
+    from quietsky.experiments.energy_study import fig_energy_fronts, has_energy_cells
+
+    if has_energy_cells(res.config):  # a 2-D weight sweep: the noise-energy-LOS fronts
+        paths += fig_energy_fronts(res.rows, out, plt)
     return paths

@@ -151,6 +151,8 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
         rho = 0.5 * (lo + hi)
     if cfg.dcb_headway_s or cfg.dcb_nodes:
         extra.update(cfg.dcb_env())
+    if cell.energy:
+        extra.update(energy_weight=cell.energy, energy_term=cfg.energy_term)
     tcfg = make_train_config(
         rho, cfg.preset, cell.seed, cfg.env_preset, threads, scenario=cfg.scenario, **extra
     )
@@ -191,7 +193,8 @@ def _evaluate_cell(
         atomic_write_json(
             target,
             {
-                "policy": f"{'conditioned' if conditioned else 'learned'}-{mode}",
+                "policy": f"{'conditioned' if conditioned else 'learned'}-{mode}"
+                + (f"-we{rho_text(cell.energy)}" if cell.energy else ""),
                 "rho": rho,
                 "seed": cell.seed,
                 "checkpoint_sha256": sha,
