@@ -24,6 +24,7 @@ from quietsky.errors import ConfigError
 
 __all__ = [
     "NODE_GROUPS",
+    "check_dcb_nodes",
     "check_plan",
     "dcb_active",
     "delay_metrics",
@@ -35,6 +36,25 @@ __all__ = [
 
 #: Names that set the headway of a group of nodes (a vertiport's id sets that one's).
 NODE_GROUPS = ("vertiports", "crossings")
+
+
+def check_dcb_nodes(nodes) -> tuple[tuple[str, float], ...]:
+    """Per-node DCB headways as a tuple of ``(name, seconds)`` pairs (from pairs or a mapping,
+    as a config file gives them), each in [0, 3600] s."""
+    items = nodes.items() if isinstance(nodes, dict) else nodes
+    out = []
+    try:
+        for name, h in items:
+            if not isinstance(name, str) or isinstance(h, bool) or not isinstance(h, (int, float)):
+                raise TypeError
+            if not 0.0 <= h <= 3600.0:
+                raise ConfigError(f"DCB headway of node {name!r} must be in [0, 3600] s, got {h!r}")
+            out.append((name, float(h)))
+    except (TypeError, ValueError):
+        raise ConfigError(
+            f"dcb_nodes must be (name, seconds) pairs or a name -> seconds table, got {nodes!r}"
+        ) from None
+    return tuple(out)
 
 
 def dcb_active(headway_s: float, nodes=()) -> bool:

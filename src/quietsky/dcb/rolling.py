@@ -7,8 +7,8 @@ need to. A rolling re-plan, every ``dcb_replan_s`` of an episode, predicts the r
 passages of the flights already created from their progress now (same nominal speed), fixes
 them, and gives the flights not yet created, first scheduled first served, the smallest delay
 from their *original* schedule at which they keep every node's headway from the fixed passages
-and from each other, never leaving before now. Pure functions; the simulator calls
-:func:`replan` per env.
+and from each other, never leaving before now. Pure functions, and :func:`replan_env`, which
+the simulator calls per env and which updates that env's schedule in its state.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from quietsky.dcb.rbs import ration_by_schedule
+from quietsky.units import KT_TO_MPS
 
 
 def csr_rows(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -73,3 +74,40 @@ def replan(
         fixed_node=fixed_node,
         fixed_t=fixed_t,
     )
+
+
+def replan_env(
+    state,
+    e: int,
+    net,
+    passages: tuple[np.ndarray, np.ndarray, np.ndarray],
+    headway_s: np.ndarray,
+    quantum_s: float,
+    first_departure_s: float = 0.0,
+) -> None:
+    """Re-plan env ``e`` of the simulator state ``state`` in place at its current time: the
+    flights it has not created yet (``state.dep_order[e, next_dep:]``) get new delays around the
+    predicted passages of those it has (airborne, or held on the ground), and its schedule
+    arrays (``dep_time_s``, ``dcb_delay_s``, ``dep_order``, ``dep_sorted_s``) are updated.
+    ``passages``: :func:`quietsky.dcb.nodes.node_passages` of ``net``."""
+    st = state
+    now = float(st.t_s[e])
+    k = int(st.next_dep[e])
+    pending = st.dep_order[e, k:]
+    if pending.size == 0:
+        return
+    slots = np.flatnonzero(st.used[e] & ~st.done_now[e])
+    speed = net.scenario.performance.cruise_cas_kt * KT_TO_MPS
+    ptr, node, offset = passages
+    fixed = predicted_passages(
+        ptr, node, offset, st.ac[e, slots], st.s_m[e, slots], now, speed,
+        now - float(np.max(headway_s)),
+    )  # fmt: skip
+    sched = net.ac_dep_time_s
+    delay = replan(sched, pending, ptr, node, offset, headway_s, now, quantum_s, *fixed)
+    st.dcb_delay_s[e, pending] = delay
+    t_dep = np.maximum(sched[pending] + delay, first_departure_s)
+    st.dep_time_s[e, pending] = t_dep
+    order = np.lexsort((pending, t_dep))
+    st.dep_order[e, k:] = pending[order]
+    st.dep_sorted_s[e, k:] = t_dep[order]

@@ -79,6 +79,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from quietsky.dcb import check_dcb_nodes
 from quietsky.env.observation import (
     FEATURE_SETS,
     INTRUDER_MODES,
@@ -101,7 +102,7 @@ from quietsky.network import build_network
 from quietsky.noise import npd_curve
 from quietsky.registry import ALIASES, ENV_ID, REGISTRY
 from quietsky.scenario import load_scenario
-from quietsky.sim.core import SIM_PRESETS, SimConfig, Simulator, check_dcb_nodes
+from quietsky.sim.core import SIM_PRESETS, SimConfig, Simulator
 from quietsky.sim.state import LATER_STATE_FIELDS
 
 MASKED_ACTION_MODES = ("hold", "error")

@@ -105,9 +105,10 @@ class SweepConfig:
 
     def __post_init__(self) -> None:
         from quietsky.agent.ppo import PPO_PRESETS
+        from quietsky.dcb import check_dcb_nodes
         from quietsky.env.vector import ENV_PRESETS
         from quietsky.errors import ConfigError
-        from quietsky.sim.core import SimConfig, check_dcb_nodes
+        from quietsky.sim.core import SimConfig
 
         if not self.rhos:
             raise SweepError("the rho range is empty")

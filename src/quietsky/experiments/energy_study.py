@@ -204,10 +204,14 @@ def energy_markdown(rows: list[dict], compare: list[dict] | None = None, label="
         if compare is not None:
             other = [q for q in energy_points(compare, protocol) if q.learned]
             hv_o = hypervolume_3d(normalised(other, anc)) if other else 0.0
+            mine = [p for p in pts if p.learned and p.energy_weight]
+            hv_e = hypervolume_3d(normalised(mine, anc)) if mine else 0.0
             lines += [
                 "",
                 f"{label or 'the other sweep'}: learned hypervolume {hv_o:.3f} on the same "
-                f"anchors, against {hv['learned']:.3f} here",
+                f"anchors ({len(other)} policies), against {hv['learned']:.3f} here (all "
+                f"learned) and {hv_e:.3f} from the policies with an energy term only "
+                f"({len(mine)})",
             ]
         found = interior_optima(pts)
         named = ", ".join(f"{p.name} ({p.mean['top']:.3f} ± {p.ci['top']:.3f})" for p in found)

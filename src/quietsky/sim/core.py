@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from quietsky import metrics as M
+from quietsky.dcb import check_dcb_nodes
 from quietsky.energy import POWER_PRESETS, step_energy_j
 from quietsky.errors import ConfigError
 from quietsky.network import Network
@@ -57,25 +58,6 @@ CAND_FIELDS = (
     "cand_dz_m",
     "cand_los",
 )
-
-
-def check_dcb_nodes(nodes) -> tuple[tuple[str, float], ...]:
-    """Per-node DCB headways as a tuple of ``(name, seconds)`` pairs (from pairs or a mapping,
-    as a config file gives them), each in [0, 3600] s."""
-    items = nodes.items() if isinstance(nodes, dict) else nodes
-    out = []
-    try:
-        for name, h in items:
-            if not isinstance(name, str) or isinstance(h, bool) or not isinstance(h, (int, float)):
-                raise TypeError
-            if not 0.0 <= h <= 3600.0:
-                raise ConfigError(f"DCB headway of node {name!r} must be in [0, 3600] s, got {h!r}")
-            out.append((name, float(h)))
-    except (TypeError, ValueError):
-        raise ConfigError(
-            f"dcb_nodes must be (name, seconds) pairs or a name -> seconds table, got {nodes!r}"
-        ) from None
-    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -659,35 +641,14 @@ class Simulator:
         return e, a
 
     def _replan_dcb(self, e: int) -> None:
-        """Rolling DCB in env ``e``: re-plan the ground delays of its flights not yet created
-        around the predicted passages of those already created (quietsky.dcb.rolling)."""
-        from quietsky.dcb.rolling import predicted_passages, replan
+        """Rolling DCB in env ``e`` (:func:`quietsky.dcb.rolling.replan_env`)."""
+        from quietsky.dcb.rolling import replan_env
 
-        st, net = self.state, self.net
-        now = float(st.t_s[e])
-        k = int(st.next_dep[e])
-        pending = st.dep_order[e, k:]
-        if pending.size == 0:
-            return
-        hi = self.window()
-        slots = np.flatnonzero(st.used[e, :hi] & ~st.done_now[e, :hi])
-        speed = net.scenario.performance.cruise_cas_kt * KT_TO_MPS
-        ptr, node, offset = self.dcb_passages
-        fixed = predicted_passages(
-            ptr, node, offset, st.ac[e, slots], st.s_m[e, slots], now, speed,
-            now - float(self.dcb_node_h.max()),
+        cfg = self.config
+        replan_env(
+            self.state, e, self.net, self.dcb_passages, self.dcb_node_h,
+            cfg.decision_interval_s, cfg.first_departure_s,
         )  # fmt: skip
-        sched = net.ac_dep_time_s
-        delay = replan(
-            sched, pending, ptr, node, offset, self.dcb_node_h, now,
-            self.config.decision_interval_s, *fixed,
-        )  # fmt: skip
-        st.dcb_delay_s[e, pending] = delay
-        t_dep = np.maximum(sched[pending] + delay, self.config.first_departure_s)
-        st.dep_time_s[e, pending] = t_dep
-        order = np.lexsort((pending, t_dep))
-        st.dep_order[e, k:] = pending[order]
-        st.dep_sorted_s[e, k:] = t_dep[order]
 
     def _sample_paper_altitude(self, first_step: np.ndarray) -> None:
         """Reference altitude keys (spec 6.3): no sample at an aircraft's creation instant; its
