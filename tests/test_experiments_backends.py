@@ -83,8 +83,14 @@ def test_killed_driver_leaves_no_workers_and_the_rerun_stores_the_same_results(
         proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err.open("w"))
         deadline = time.time() + 180
         workers: set[int] = set()
-        # kill while the workers are training: a training log exists and two workers run
-        while not (list(out.glob("cells/*/progress.csv")) and len(workers) >= 2):
+        # kill while the workers are training: a training log exists and a worker runs for
+        # each unfinished cell, up to two (on a loaded machine a cell may finish in an
+        # earlier round, and the last round then has one worker)
+        while not (
+            list(out.glob("cells/*/progress.csv"))
+            and len(workers) >= min(2, 2 - len(list(out.glob("cells/*/done.json"))))
+            and workers
+        ):
             if proc.poll() is not None:
                 pytest.fail(f"the sweep finished before it could be killed ({sig.name})")
             assert time.time() < deadline, "the workers never started"

@@ -252,3 +252,23 @@ def test_energy_weight_pulls_flights_down(sa_net):
     frugal, _ = make_plan(sa_net, "greedy", headway_s=0.0, energy_weight=1e3)
     assert set(quiet["layer"].values()) == {sa_net.num_layers - 1}
     assert set(frugal["layer"].values()) == {0}
+
+
+def test_population_weights_from_a_generated_city(tmp_path, sa_net):
+    from quietsky.experiments.scaling import generated_scenario
+    from quietsky.planning.problem import noise_cost, route_zones, zone_population
+
+    net = build_network(load_scenario(generated_scenario(12, 1.0, 2, tmp_path)))
+    people = zone_population(net)
+    assert people.shape == (net.num_zones,) and (people > 0).all()
+    assert people.mean() == pytest.approx(1.0)
+    cost = noise_cost(net, "population")
+    ones = noise_cost(net, "ones")
+    zones = route_zones(net)
+    f = 0
+    want = people[zones[net.ac_route[f]]].sum() / zones[net.ac_route[f]].size
+    np.testing.assert_allclose(cost[f], ones[f] * want)
+    plan, _ = make_plan(net, "greedy", weights="population")
+    assert plan["weights"] == "population"
+    with pytest.raises(ConfigError, match="weights 'population' need a population"):
+        noise_cost(sa_net, "population")

@@ -111,3 +111,22 @@ def test_unknown_scenario_name():
 
     with pytest.raises(ScenarioError, match="no such built-in scenario"):
         load_scenario("south-boston")
+
+
+def test_population_keys_keep_the_scenario_hash_and_are_checked(tmp_path):
+    from quietsky.scenario import ScenarioError, load_scenario
+    from tests.builders import crossing_toml
+
+    text = crossing_toml()
+    p = tmp_path / "a.toml"
+    p.write_text(text)
+    base = load_scenario(str(p))
+    assert all(z.population is None for z in (*base.vertiports, *base.links))
+    p.write_text(text.replace("zone_radius_m = ", "population = 1200, zone_radius_m = ", 1))
+    sc = load_scenario(str(p))
+    assert sc.vertiports[0].population == 1200.0 and sc.vertiports[1].population is None
+    assert sc.content_hash() != base.content_hash()  # a key without a value changes nothing:
+    assert load_scenario("south-austin").content_hash().startswith("3e83fccf1aaa7b20")
+    p.write_text(text.replace("zone_radius_m = ", "population = -5, zone_radius_m = ", 1))
+    with pytest.raises(ScenarioError, match="'population': expected a number of people"):
+        load_scenario(str(p))

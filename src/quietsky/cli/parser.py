@@ -265,10 +265,11 @@ def _runs(sub, baselines) -> None:
     )
     pl.add_argument(
         "--weights",
-        choices=["ones", "ambient"],
+        choices=["ones", "ambient", "population"],
         default="ones",
-        help="zone weights of the noise cost: 1 everywhere, or 1 where the level exceeds the "
-        "zone's ambient (default ones)",
+        help="zone weights of the noise cost: 1 everywhere, 1 where the level exceeds the "
+        "zone's ambient, or the people living in the zone (the scenario's population keys; "
+        "generated cities have them) (default ones)",
     )
     pl.add_argument(
         "--time-limit",

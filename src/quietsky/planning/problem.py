@@ -3,8 +3,10 @@
 One binary per (flight, layer). **Noise cost** in energy units: over the zones of the flight's
 route, ``sum_z w_z 10^((SEL(layer) - L_ref) / 10)`` with SEL the scenario's NPD curve at the
 layer's height overhead and ``L_ref`` the SEL at the top layer (so a flight at the top costs
-its zone count); zone weights 1 (``weights="ones"``) or 1 only where the SEL exceeds the
-zone's ambient level (``"ambient"``). **Energy cost**: the battery energy of climbing from the
+its zone count); zone weights 1 (``weights="ones"``), 1 only where the SEL exceeds the
+zone's ambient level (``"ambient"``), or the people living in the zone over the mean zone's
+(``"population"``, from the scenario's optional ``population`` keys, which generated cities
+carry). **Energy cost**: the battery energy of climbing from the
 first layer to the layer (:func:`quietsky.energy.climb_energy_j`, kWh), weighted by
 ``energy_weight`` (kWh count like one unit of noise cost each; default 0).
 
@@ -57,19 +59,43 @@ def route_zones(net) -> list[np.ndarray]:
     return np.split(pairs[:, 1], cut)
 
 
+WEIGHTS = ("ones", "ambient", "population")
+
+
+def zone_population(net) -> np.ndarray:
+    """[Z] people of each noise zone over the mean zone's (vertiports, then links), from the
+    scenario's ``population`` keys; a :class:`ConfigError` naming the zones without one."""
+    from quietsky.errors import ConfigError
+
+    sc = net.scenario
+    zones = [*sc.vertiports, *sc.links]
+    missing = [z.id for z in zones if z.population is None]
+    if missing:
+        raise ConfigError(
+            f"scenario {sc.name!r} ({sc.source}): weights 'population' need a population for "
+            f"every vertiport and link; {len(missing)} zone(s) have none (e.g. "
+            f"{', '.join(missing[:5])}); add `population = N` (people in the zone) to them"
+        )
+    people = np.array([z.population for z in zones], dtype=np.float64)
+    return people / max(float(people.mean()), 1e-12)
+
+
 def noise_cost(net, weights: str = "ones") -> np.ndarray:
     """[F, L] noise cost of every scheduled flight at every layer (module doc)."""
     from quietsky.noise import npd_curve, sel_db
 
-    if weights not in ("ones", "ambient"):
-        raise ValueError(f"weights must be 'ones' or 'ambient', got {weights!r}")
+    if weights not in WEIGHTS:
+        raise ValueError(f"weights must be one of {', '.join(WEIGHTS)}, got {weights!r}")
     sel = sel_db(net.layers_m * M_TO_FT, npd_curve("L-centreline", net.scenario.npd))  # [L]
     rel = 10.0 ** ((sel - sel[-1]) / 10.0)
     zones = route_zones(net)
     per_route = np.zeros((net.num_routes, net.num_layers))
+    people = zone_population(net) if weights == "population" else None
     for r, z in enumerate(zones):
         if weights == "ones":
             per_route[r] = z.size * rel
+        elif people is not None:  # people in the zones, in units of the mean zone's
+            per_route[r] = np.where(z >= 0, people[np.maximum(z, 0)], 0.0).sum() * rel
         else:
             loud = sel[None, :] > net.zone_ambient_db[z][:, None]  # [Z, L]
             per_route[r] = (loud * rel[None, :]).sum(axis=0)

@@ -22,7 +22,10 @@ Pipeline (:func:`generate_city`, every step seeded from one ``numpy`` generator,
 5. **Schedule**: round-robin by first link (the built-in rule) with a spacing that spreads the
    busiest first link over ``duration_s``, never below the time an aircraft needs to clear the
    ground-hold distance (the simulator holds departures while an airborne aircraft is closer).
-6. **Ambient** levels from the population density: ``40 + 8 log10(1 + density / density_ref)``
+6. **Residents** of each noise zone (its ``population`` key): the density at its centre times
+   its area (a link zone: its length x ``LINK_ZONE_WIDTH_M``); the planner's ``population``
+   zone weights use them.
+7. **Ambient** levels from the population density: ``40 + 8 log10(1 + density / density_ref)``
    dB(A), clipped to [40, 70].
 
 :func:`city_toml` writes the scenario text; ``quietsky scenario generate`` is the CLI shell.
@@ -44,6 +47,7 @@ LAT0, LON0 = 40.0, -100.0  # the generated cities' centre (a fictional place on 
 TAS_MPS = 31.3  # 60 kt CAS near 1,000 ft, to time the ground-hold clearance
 MIN_TRIP_M = 4000.0  # no demand between vertiports closer than this (a taxi ride, not a flight)
 GRAVITY_EXPONENT = 1.0  # demand ~ P_i P_j / d^gamma
+LINK_ZONE_WIDTH_M = 1000.0  # the band under a corridor whose residents a link zone counts
 
 
 @dataclass(frozen=True)
@@ -308,10 +312,14 @@ def city_toml(city: City, name: str | None = None) -> str:
         "[network]",
         "vertiports = [",
     ]
+    # residents of each noise zone: the density at its centre times its area (a link's zone:
+    # its length x LINK_ZONE_WIDTH_M)
+    people_v = density(xy[:, 0], xy[:, 1], city.centres) * np.pi * (zone / 1000.0) ** 2
     for k in range(len(xy)):
         lines.append(
             f'  {{ id = "{_vid(k)}", lat_deg = {lat[k]:.8f}, lon_deg = {lon[k]:.8f}, '
-            f"ambient_db = {amb_v[k]:g}, zone_radius_m = {zone[k]:.1f} }},"
+            f"ambient_db = {amb_v[k]:g}, zone_radius_m = {zone[k]:.1f}, "
+            f"population = {people_v[k]:.0f} }},"
         )
     lines += ["]", "links = ["]
     for a, b in city.edges:
@@ -323,11 +331,14 @@ def city_toml(city: City, name: str | None = None) -> str:
             e = xy[t] - u * 0.5 * zone[t] + right
             (la, lb), (oa, ob) = proj.to_latlon(np.array([s[0], e[0]]), np.array([s[1], e[1]]))
             mid = 0.5 * (s + e)
-            amb = _ambient(density(mid[0], mid[1], city.centres))
+            dens = density(mid[0], mid[1], city.centres)
+            amb = _ambient(dens)
+            people = float(dens) * (np.hypot(*(e - s)) / 1000.0) * (LINK_ZONE_WIDTH_M / 1000.0)
             lines.append(
                 f'  {{ id = "{_vid(f)}{_vid(t)}", from = "{_vid(f)}", to = "{_vid(t)}", '
                 f"start_lat_deg = {la:.8f}, start_lon_deg = {oa:.8f}, "
-                f"end_lat_deg = {lb:.8f}, end_lon_deg = {ob:.8f}, ambient_db = {float(amb):g} }},"
+                f"end_lat_deg = {lb:.8f}, end_lon_deg = {ob:.8f}, ambient_db = {float(amb):g}, "
+                f"population = {people:.0f} }},"
             )
     lines += ["]", "", "[demand]", "routes = ["]
     for o, d, pth, dem in city.routes:

@@ -19,9 +19,9 @@ File layout (``format = "quietsky-scenario/1"``)::
                   los, ground-hold and goal distances each less than communication_distance_m
     [layers]      altitudes_ft = [...]  at least 2, strictly increasing, in (0, 20,000],
                   consecutive layers at least MIN_LAYER_SPACING_M = 30 m (~100 ft) apart
-    [network]     vertiports = [{id, lat_deg, lon_deg, ambient_db, zone_radius_m}, ...]
+    [network]     vertiports = [{id, lat_deg, lon_deg, ambient_db, zone_radius_m, population?}, ...]
                   links = [{id, from, to, start_lat_deg, start_lon_deg, end_lat_deg,
-                            end_lon_deg, ambient_db}, ...]
+                            end_lon_deg, ambient_db, population?}, ...]
     [demand]      routes = [{od, links = [...], demand}, ...]
     [schedule]    rule = "round-robin-by-first-link", spacing_s, start_s (default 0), id_prefix
                   or rule = "explicit", departures = [{route, time_s, id (optional)}, ...]
@@ -236,6 +236,7 @@ _VERTIPORT = {
     "lon_deg": _Field("num", check=_LON),
     "ambient_db": _Field("num", check=_DB),
     "zone_radius_m": _Field("num", check=_within(0, 50_000, "m")),
+    "population": _Field("num", required=False, check=_in_range(0.0, 1e9, "a number of people")),
 }
 _LINK = {
     "id": _Field("str", check=_id_text),
@@ -246,6 +247,7 @@ _LINK = {
     "end_lat_deg": _Field("num", check=_LAT),
     "end_lon_deg": _Field("num", check=_LON),
     "ambient_db": _Field("num", check=_DB),
+    "population": _Field("num", required=False, check=_in_range(0.0, 1e9, "a number of people")),
 }
 _ROUTE = {
     "od": _Field("str", check=_id_text),
@@ -463,7 +465,14 @@ def parse_scenario_with_warnings(
         raise r.fail("[network]", "key 'vertiports': expected at least one vertiport")
     r.unique(vrows, "id", "vertiport id")
     vertiports = tuple(
-        Vertiport(d["id"], d["lat_deg"], d["lon_deg"], d["ambient_db"], d["zone_radius_m"])
+        Vertiport(
+            d["id"],
+            d["lat_deg"],
+            d["lon_deg"],
+            d["ambient_db"],
+            d["zone_radius_m"],
+            d["population"],
+        )
         for _, d in vrows
     )
     vids = {v.id for v in vertiports}
@@ -498,6 +507,7 @@ def parse_scenario_with_warnings(
             d["end_lat_deg"],
             d["end_lon_deg"],
             d["ambient_db"],
+            d["population"],
         )
         for _, d in lrows
     )

@@ -19,6 +19,7 @@ class Vertiport:
     lon_deg: float
     ambient_db: float  # dB(A), ambient level of the vertiport's noise zone
     zone_radius_m: float  # radius of the circular noise / traffic zone
+    population: float | None = None  # people living in the noise zone (optional)
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,7 @@ class Link:
     end_lat_deg: float
     end_lon_deg: float
     ambient_db: float  # dB(A), ambient level of the link's noise zone
+    population: float | None = None  # people living in the noise zone (optional)
 
 
 @dataclass(frozen=True)
@@ -146,5 +148,9 @@ class Scenario:
         for (table, key), default in HASH_OMITS_DEFAULT.items():
             if d[table].get(key) == default:  # a key added later: scenarios keep their hash
                 del d[table][key]
+        for table in ("vertiports", "links"):  # so is an unset zone population
+            for item in d[table]:
+                if item.get("population") is None:
+                    item.pop("population", None)
         blob = json.dumps(d, sort_keys=True, separators=(",", ":")).encode()
         return hashlib.sha256(blob).hexdigest()

@@ -83,7 +83,8 @@ altitudes_ft = [1000, 1500, 2000]
 # id: unique, letters, digits, '_' or '-'; lat_deg / lon_deg: the zone's centre (WGS84);
 # ambient_db: the zone's ambient noise level, dB(A), in @vertiport.ambient_db@ (noise above it
 # counts); zone_radius_m: the radius of the vertiport's noise / traffic zone, metres, in
-# @vertiport.zone_radius_m@. Zones should not overlap.
+# @vertiport.zone_radius_m@. Zones should not overlap. Optional on vertiports and links:
+# population, the people living in the zone (the planner's `--weights population`).
 vertiports = [
   { id = "CTR", lat_deg = 51.0545, lon_deg = 3.7216, ambient_db = 58, zone_radius_m = 700 },
   { id = "NTH", lat_deg = 51.0790, lon_deg = 3.7335, ambient_db = 52, zone_radius_m = 700 },
