@@ -131,3 +131,11 @@ def test_a_tiny_two_dimensional_sweep_end_to_end(tmp_path):
     from quietsky.experiments.figures import plot_all
 
     assert "energy-fronts" in {p.stem for p in plot_all(res, tmp_path / "fig")}
+
+
+def test_a_sweep_of_energy_cells_only_gets_the_energy_figures(tmp_path):
+    from quietsky.experiments.figures import plot_all
+
+    rows = [r for r in synthetic_rows() if r["policy"] != "learned-greedy"]
+    res = SweepResults(rows, [], {"energy_weights": [0.25, 0.5], "energy_term": "power"})
+    assert {p.name for p in plot_all(res, tmp_path)} == {"energy-fronts.png", "energy-fronts.svg"}

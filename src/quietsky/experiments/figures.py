@@ -393,18 +393,21 @@ def fig_pareto(res: SweepResults, out: Path, plt) -> list[Path]:
 
 
 def plot_all(results: str | Path | SweepResults, out_dir: str | Path) -> list[Path]:
-    """Every figure of a sweep into ``out_dir``; returns the files written."""
+    """Every figure of a sweep into ``out_dir``; returns the files written: figures 1-5 of the
+    per-rho policies without an energy term (a sweep of energy cells only has none), and the
+    energy fronts of a 2-D weight sweep."""
     res = results if isinstance(results, SweepResults) else SweepResults.load(results)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     plt = _plt()
     paths: list[Path] = []
-    for protocol in PROTOCOLS:
-        paths += fig_altitude(res, protocol, out, plt)
-        paths += fig_noise_box(res, protocol, out, plt)
-        paths += fig_top_vs_noise(res, protocol, out, plt)
-        paths += fig_los_vs_noise(res, protocol, out, plt)
-    paths += fig_pareto(res, out, plt)
+    if any(r["policy"] == "learned-sampled" for r in res.rows):  # the per-rho figures
+        for protocol in PROTOCOLS:
+            paths += fig_altitude(res, protocol, out, plt)
+            paths += fig_noise_box(res, protocol, out, plt)
+            paths += fig_top_vs_noise(res, protocol, out, plt)
+            paths += fig_los_vs_noise(res, protocol, out, plt)
+        paths += fig_pareto(res, out, plt)
     from quietsky.experiments.energy_study import fig_energy_fronts, has_energy_cells
 
     if has_energy_cells(res.config):  # a 2-D weight sweep: the noise-energy-LOS fronts
