@@ -92,7 +92,12 @@ def test_killed_driver_leaves_no_workers_and_the_rerun_stores_the_same_results(
             and workers
         ):
             if proc.poll() is not None:
-                pytest.fail(f"the sweep finished before it could be killed ({sig.name})")
+                tail = err.read_text().strip().splitlines()[-3:]
+                done = sorted(d.parent.name for d in out.glob("cells/*/done.json"))
+                pytest.fail(
+                    f"the sweep finished before it could be killed ({sig.name}): rc "
+                    f"{proc.returncode}, finished cells {done}, stderr {tail}"
+                )
             assert time.time() < deadline, "the workers never started"
             workers = {k for k in _children(proc.pid) if "spawn_main" in _cmdline(k)}
             time.sleep(0.05)
