@@ -70,48 +70,51 @@ def uninterrupted(crossing_path, tmp_path_factory):
     return out
 
 
+#: how the driver reports each signal: exit status and the last line of its stderr
+KILLS = {
+    "SIGTERM": (143, ["terminated"]),
+    "SIGINT": (130, ["interrupted"]),
+    "SIGKILL": (-signal.SIGKILL, None),
+}
+
+
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc (Linux)")
 @pytest.mark.slow
+@pytest.mark.parametrize("sig", list(KILLS))
 def test_killed_driver_leaves_no_workers_and_the_rerun_stores_the_same_results(
-    crossing_path, uninterrupted, tmp_path
+    crossing_path, uninterrupted, tmp_path, sig
 ):
+    """Each signal kills its own sweep (in a fresh directory) while both workers train; no
+    worker outlives the driver, and the re-run stores what an uninterrupted sweep stored."""
     out = tmp_path / "killed"
     args = _sweep_args(crossing_path, out)
-    outcomes = []
-    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGKILL):
-        err = tmp_path / f"stderr-{sig.name}.txt"
-        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err.open("w"))
-        deadline = time.time() + 180
-        workers: set[int] = set()
-        # kill while the workers are training: a training log exists and a worker runs for
-        # each unfinished cell, up to two (on a loaded machine a cell may finish in an
-        # earlier round, and the last round then has one worker)
-        while not (
-            list(out.glob("cells/*/progress.csv"))
-            and len(workers) >= min(2, 2 - len(list(out.glob("cells/*/done.json"))))
-            and workers
-        ):
-            if proc.poll() is not None:
-                tail = err.read_text().strip().splitlines()[-3:]
-                done = sorted(d.parent.name for d in out.glob("cells/*/done.json"))
-                pytest.fail(
-                    f"the sweep finished before it could be killed ({sig.name}): rc "
-                    f"{proc.returncode}, finished cells {done}, stderr {tail}"
-                )
-            assert time.time() < deadline, "the workers never started"
-            workers = {k for k in _children(proc.pid) if "spawn_main" in _cmdline(k)}
-            time.sleep(0.05)
-        os.kill(proc.pid, sig)  # the driver only, never its process group
-        rc = proc.wait(timeout=60)
-        gone_by = time.time() + 10
-        while any(_alive(w) for w in workers) and time.time() < gone_by:
-            time.sleep(0.1)
-        left = [w for w in workers if _alive(w)]
-        assert not left, f"workers {left} outlived the driver killed by {sig.name}"
-        outcomes.append((sig.name, rc, err.read_text().strip().splitlines()[-1:]))
-    assert outcomes[0][1] == 143 and outcomes[0][2] == ["terminated"], outcomes
-    assert outcomes[1][1] == 130 and outcomes[1][2] == ["interrupted"], outcomes
-    assert outcomes[2][1] == -signal.SIGKILL, outcomes
+    err = tmp_path / "stderr.txt"
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err.open("w"))
+    deadline = time.time() + 180
+    workers: set[int] = set()
+    # kill while the workers are training: a training log exists and two workers run
+    while not (list(out.glob("cells/*/progress.csv")) and len(workers) >= 2):
+        if proc.poll() is not None:
+            tail = err.read_text().strip().splitlines()[-3:]
+            done = sorted(d.parent.name for d in out.glob("cells/*/done.json"))
+            pytest.fail(
+                f"the sweep finished before it could be killed ({sig}): rc {proc.returncode}, "
+                f"finished cells {done}, stderr {tail}"
+            )
+        assert time.time() < deadline, "the workers never started"
+        workers = {k for k in _children(proc.pid) if "spawn_main" in _cmdline(k)}
+        time.sleep(0.05)
+    os.kill(proc.pid, getattr(signal, sig))  # the driver only, never its process group
+    rc = proc.wait(timeout=60)
+    gone_by = time.time() + 10
+    while any(_alive(w) for w in workers) and time.time() < gone_by:
+        time.sleep(0.1)
+    left = [w for w in workers if _alive(w)]
+    assert not left, f"workers {left} outlived the driver killed by {sig}"
+    want_rc, want_line = KILLS[sig]
+    assert rc == want_rc, (sig, rc, err.read_text()[-500:])
+    if want_line is not None:
+        assert err.read_text().strip().splitlines()[-1:] == want_line
     done = [d.parent for d in out.glob("cells/*/done.json")] + [out / "baselines"]
     stamps = {f: f.stat().st_mtime_ns for d in done for f in d.rglob("*") if f.is_file()}
     p = subprocess.run(args, capture_output=True, text=True, timeout=600)
