@@ -89,7 +89,14 @@ def test_killed_driver_leaves_no_workers_and_the_rerun_stores_the_same_results(
     out = tmp_path / "killed"
     args = _sweep_args(crossing_path, out)
     err = tmp_path / "stderr.txt"
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err.open("w"))
+    # a background job (CI under nohup or `&`) starts with SIGINT ignored, and a child inherits
+    # that: give the driver the default disposition, so that SIGINT is Ctrl-C as in a terminal
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.DEVNULL,
+        stderr=err.open("w"),
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.time() + 180
     workers: set[int] = set()
     # kill while the workers are training: a training log exists and two workers run
