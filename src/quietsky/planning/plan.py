@@ -42,9 +42,9 @@ def make_plan(
     if method not in METHODS:
         raise ConfigError(f"unknown planning method {method!r}; expected {', '.join(METHODS)}")
     sched = net.ac_dep_time_s
-    if dcb_headway_s > 0 or any(h > 0 for _, h in dcb_nodes):
-        from quietsky.dcb import ground_delays
+    from quietsky.dcb import dcb_active, ground_delays
 
+    if dcb_active(dcb_headway_s, dcb_nodes):
         sched = sched + ground_delays(net, dcb_headway_s, decision_interval_s, dcb_nodes)
     problem = build_problem(net, headway_s, weights, sched, energy_weight)
     t0 = time.perf_counter()

@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from quietsky import metrics as M
-from quietsky.dcb import check_dcb_nodes
+from quietsky.dcb import check_dcb_nodes, dcb_active
 from quietsky.energy import POWER_PRESETS, step_energy_j
 from quietsky.errors import ConfigError
 from quietsky.network import Network
@@ -124,7 +124,7 @@ class SimConfig:
     @property
     def dcb(self) -> bool:
         """Whether DCB plans ground delays at all."""
-        return self.dcb_headway_s > 0 or any(h > 0 for _, h in self.dcb_nodes)
+        return dcb_active(self.dcb_headway_s, self.dcb_nodes)
 
     @property
     def dt_s(self) -> float:
