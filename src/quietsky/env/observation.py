@@ -310,22 +310,32 @@ def build_observation(
             idx = np.flatnonzero(sel)
             sel[idx] = paper_intruder_filter(sim, p.subset(idx))
         fo, ft, d, dz = p.f_own[sel], p.f_other[sel], p.d_m[sel], p.dz_m[sel]
-        k = _rank_nearest(fo, d)
-        keep = k < K
-        fo, ft, d, dz, k = fo[keep], ft[keep], d[keep], dz[keep], k[keep]
-        row = fo * K + k
         flat = intr.reshape(-1, G)
-        flat[row, :3] = np.stack(
-            [
-                d / d_comm,
-                np.clip((dz * M_TO_FT / span_ft + 1.0) / 2.0, 0.0, 1.0),
-                prev.reshape(-1)[ft] / 2.0,
-            ],
-            axis=-1,
-        )
+        if sim.compiled:  # the same rows, compiled (quietsky.env.kernels)
+            from quietsky.env import kernels
+
+            k = kernels.rank_nearest(fo, d, E * A)
+            keep = kernels.fill_intruders(
+                flat, mask.reshape(-1), fo, ft, d, dz, k, K, prev.reshape(-1), d_comm,
+                M_TO_FT, span_ft,
+            )  # fmt: skip
+            fo, ft, d, row = fo[keep], ft[keep], d[keep], fo[keep] * K + k[keep]
+        else:
+            k = _rank_nearest(fo, d)
+            keep = k < K
+            fo, ft, d, dz, k = fo[keep], ft[keep], d[keep], dz[keep], k[keep]
+            row = fo * K + k
+            flat[row, :3] = np.stack(
+                [
+                    d / d_comm,
+                    np.clip((dz * M_TO_FT / span_ft + 1.0) / 2.0, 0.0, 1.0),
+                    prev.reshape(-1)[ft] / 2.0,
+                ],
+                axis=-1,
+            )
+            mask.reshape(-1)[row] = True
         if rich:
             flat[row, 3:] = rich_intruder_features(sim, fo, ft, d)
-        mask.reshape(-1)[row] = True
 
     layers = np.asarray(sc.layers_ft, dtype=np.float64)
     return Observation(

@@ -23,6 +23,8 @@ are sampled every 4 s.
 
 from __future__ import annotations
 
+import logging
+import os
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -46,6 +48,11 @@ from quietsky.sim.separation import (
 from quietsky.sim.state import WorldState, allocate, clear_slots, reset_envs
 from quietsky.sim.traffic import release_holds, spawn_departures
 from quietsky.units import KT_TO_MPS
+
+LOG = logging.getLogger(__name__)
+
+#: Choices of SimConfig.kernel.
+KERNELS = ("auto", "numba", "numpy")
 
 #: The neighbour list's per-pair arrays (filtered together when slots are freed).
 CAND_FIELDS = (
@@ -88,6 +95,10 @@ class SimConfig:
     # rolling DCB: re-plan the flights not yet created every this many seconds from the env's
     # own traffic (quietsky.dcb.rolling); 0 = the static plan only
     dcb_replan_s: float = 0.0
+    # the motion step: "auto" (compiled with numba when it is installed, unless the environment
+    # variable QUIETSKY_KERNEL says "numpy"), "numba" or "numpy" (the reference). The same
+    # results bit for bit (quietsky.sim.motion_kernel); speed only.
+    kernel: str = "auto"
 
     def __post_init__(self) -> None:
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -118,6 +129,8 @@ class SimConfig:
             raise ConfigError(
                 f"dcb_replan_s must be in [0, 86400] s (0 = static DCB), got {self.dcb_replan_s!r}"
             )
+        if self.kernel not in KERNELS:
+            raise ConfigError(f"kernel must be one of {', '.join(KERNELS)}, got {self.kernel!r}")
         if self.dcb_replan_s and not self.dcb:
             raise ConfigError("dcb_replan_s needs a DCB headway (dcb_headway_s or dcb_nodes)")
 
@@ -140,6 +153,31 @@ class SimConfig:
 
 
 SIM_PRESETS = {"default": SimConfig(), "paper": SimConfig.paper()}
+
+
+def compiled_kernels(kernel: str, net: Network, tas: TasTable):
+    """The compiled kernels for ``SimConfig.kernel``: a
+    :class:`quietsky.sim.kernels.CompiledKernels` (the numpy reference's results, bit for bit),
+    or None for the numpy reference. ``"auto"`` compiles when numba is installed unless the
+    environment variable ``QUIETSKY_KERNEL`` is ``numpy``."""
+    if kernel == "auto":
+        kernel = os.environ.get("QUIETSKY_KERNEL", "") or "auto"
+        if kernel not in KERNELS:
+            raise ConfigError(
+                f"QUIETSKY_KERNEL must be one of {', '.join(KERNELS)}, got {kernel!r}"
+            )
+    if kernel == "numpy":
+        return None
+    try:
+        from quietsky.sim.kernels import CompiledKernels
+    except ImportError:
+        if kernel == "numba":
+            raise ImportError(
+                "the compiled simulator kernels need numba: pip install 'quietsky[fast]'"
+            ) from None
+        LOG.debug("numba not installed: the simulator runs in numpy")
+        return None
+    return CompiledKernels(net, tas)
 
 
 class Simulator:
@@ -190,6 +228,7 @@ class Simulator:
         self.step_energy_change_j = np.zeros((num_envs, self.max_aircraft))
         self.began_climb = np.zeros((num_envs, self.max_aircraft), dtype=bool)
         self.antic_factor = np.abs(np.tan(0.5 * np.maximum(net.leg_turn_rad, MIN_TURN_RAD)))
+        self._kernel = compiled_kernels(self.config.kernel, net, self.tas)
         # the schedule, ground-delayed by DCB when asked; created in order of these times (the
         # static plan; each env's copy lives in the state, where a rolling DCB re-plans it)
         self.dcb_delay_s = np.zeros(net.num_aircraft)
@@ -244,6 +283,11 @@ class Simulator:
         M.reset_metrics(self.metrics, envs)
         self._traffic(envs)
         self._update_neighbours(None)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the step runs the compiled kernels (``SimConfig.kernel``)."""
+        return self._kernel is not None
 
     def state_replaced(self) -> None:
         """Drop what is cached from the state; call after assigning ``state`` or ``metrics``
@@ -334,7 +378,7 @@ class Simulator:
         st, net, cfg = self.state, self.net, self.config
         perf = net.scenario.performance
         route = st.route[:, :hi]
-        return advance(
+        return (self._kernel.advance if self._kernel else advance)(
             act=act,
             route=route,
             leg=st.leg[:, :hi],
@@ -420,6 +464,8 @@ class Simulator:
         """Battery energy of the step per aircraft (:func:`quietsky.energy.step_energy_j`), at
         the mean of the start and end ground speeds (no wind: the airspeed) and the time each
         slot flew (arrivals stop early)."""
+        if self._kernel:
+            return self._kernel.energy(self, mo, hi)
         self.step_energy_change_j[:, :hi] = 0.0
         e, a = np.nonzero(mo.act & (mo.k_last >= 0))
         if e.size == 0:
@@ -463,6 +509,8 @@ class Simulator:
 
     def _clean_exposure(self, mo: StepMotion, hi: int) -> np.ndarray:
         """Clean altitude time and noise passages of the step; returns the final zone intervals."""
+        if self._kernel:
+            return self._kernel.clean_exposure(self, mo, hi)
         st, ms, net = self.state, self.metrics, self.net
         dt = self.config.dt_s
         layers = net.layers_m
@@ -516,6 +564,8 @@ class Simulator:
         pe, pi, pj, idx = near
         if pe.size == 0:
             return
+        if self._kernel:
+            return self._kernel.clean_los(self, mo, near)
         n = pe.size
         # substep tracks of both ends of every pair in one pass: columns [:n] are i, [n:] are j
         ee, aa = np.concatenate([pe, pe]), np.concatenate([pi, pj])
@@ -551,15 +601,19 @@ class Simulator:
         airborne aircraft but one in its creation step (``first_step``), which the reference
         creates inside the step, before its first decision."""
         st, net = self.state, self.net
-        alt = st.alt_m[:, :hi]
-        layer = st.layer[:, :hi].astype(np.int64)
-        level = alt == st.target_alt_m[:, :hi]
-        energy = self.layer_paper_energy[layer]
-        ne, na = np.nonzero(act & ~level)
-        energy[ne, na] = M.paper_energy(alt[ne, na], self.curve, self.paper_gate_ft)
-        M.sample_paper_noise(
-            self.metrics, act, energy, net.zb_vport[zi], self._link_zone(zi), net.zone_ambient_db
-        )
+        if self._kernel:
+            self._kernel.paper_noise(self, hi, act, zi)
+        else:
+            alt = st.alt_m[:, :hi]
+            layer = st.layer[:, :hi].astype(np.int64)
+            level = alt == st.target_alt_m[:, :hi]
+            energy = self.layer_paper_energy[layer]
+            ne, na = np.nonzero(act & ~level)
+            energy[ne, na] = M.paper_energy(alt[ne, na], self.curve, self.paper_gate_ft)
+            M.sample_paper_noise(
+                self.metrics, act, energy, net.zb_vport[zi], self._link_zone(zi),
+                net.zone_ambient_db,
+            )  # fmt: skip
         flag = np.zeros(act.shape, dtype=bool)
         ce, ci, cj, _ = near
         if ce.size:
