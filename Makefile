@@ -10,9 +10,9 @@ ALL_EXTRAS := test,bluesky,ray,torchrl,supersuit,gis,fast,dev
 $(PY):
 	python3 -m venv $(VENV)
 
-# The package alone (what the main job needs).
+# The package with its compiled kernels (what the main job needs; numba is the only extra).
 install-run: $(PY)
-	$(PIP) -e .
+	$(PIP) -e ".[fast]"
 
 # The package with the test extras, Ray, the BlueSky backend and the interop recipes' libraries
 # (what the tests need).

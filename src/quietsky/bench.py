@@ -24,7 +24,19 @@ import time
 import numpy as np
 
 
-def _worker(kind: str, scenario: str, num_envs: int, min_seconds: float, substeps: int, q) -> None:
+def _warm_up(sim_or_env, actions) -> None:
+    """A few untimed steps: load (or compile) the numba kernels and touch the buffers, so the
+    timed steps measure the steady state; the caller resets afterwards."""
+    sim_or_env.reset()
+    for _ in range(3):
+        sim_or_env.step(actions)
+
+
+def _worker(
+    kind: str, scenario: str, num_envs: int, min_seconds: float, substeps: int, q, kernel="auto"
+) -> None:
+    if kernel != "auto":  # the simulators below resolve "auto" through the variable
+        os.environ["QUIETSKY_KERNEL"] = kernel
     from quietsky.network import build_network
     from quietsky.scenario import load_scenario
     from quietsky.sim.core import SimConfig, Simulator
@@ -45,6 +57,7 @@ def _worker(kind: str, scenario: str, num_envs: int, min_seconds: float, substep
         else:
             sim = Simulator(net, num_envs, SimConfig(substeps=substeps))
         climb = np.full((num_envs, sim.max_aircraft), 2, dtype=np.int64)
+        _warm_up(sim, climb)
         while elapsed < min_seconds:
             sim.reset()
             t0 = time.perf_counter()
@@ -66,6 +79,7 @@ def _worker(kind: str, scenario: str, num_envs: int, min_seconds: float, substep
         else:
             env = VectorEnv(cfg, num_envs, network=net)
         climb = np.full((num_envs, env.max_aircraft), 2, dtype=np.int64)
+        _warm_up(env, climb)
         obs, _ = env.reset()
         t0 = time.perf_counter()
         while elapsed < min_seconds:
@@ -74,9 +88,11 @@ def _worker(kind: str, scenario: str, num_envs: int, min_seconds: float, substep
             episodes += len(info["episodes"])
             elapsed = time.perf_counter() - t0
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    compiled = (sim if kind == "sim" else env.sim).compiled
     q.put(
         {
             "kind": kind,
+            "kernel": "numba" if compiled else "numpy",
             "num_envs": num_envs,
             "aircraft_steps": steps,
             "seconds": elapsed,
@@ -93,15 +109,19 @@ def bench(
     envs: tuple[int, ...] = (1, 8, 64),
     min_seconds: float = 3.0,
     substeps: int = 4,
+    kernel: str = "auto",
 ) -> list[dict]:
-    """Run the ``sim`` (simulator only) or ``env`` (full env step) benchmark."""
+    """Run the ``sim`` (simulator only) or ``env`` (full env step) benchmark; ``kernel``: the
+    simulator kernels (``SimConfig.kernel``: auto, numba or numpy)."""
     if kind not in ("sim", "env", "bluesky-sim", "bluesky-env"):
         raise ValueError(f"unknown benchmark {kind!r}; expected sim, env, bluesky-sim, bluesky-env")
     ctx = mp.get_context("spawn")
     out = []
     for n in envs:
         q = ctx.Queue()
-        p = ctx.Process(target=_worker, args=(kind, scenario, n, min_seconds, substeps, q))
+        p = ctx.Process(
+            target=_worker, args=(kind, scenario, n, min_seconds, substeps, q, kernel)
+        )
         p.start()
         res = q.get()
         p.join()
@@ -125,6 +145,7 @@ def _scale_worker(traffic: float, vertiports: int, seed: int, q) -> None:
         build_s = time.perf_counter() - t0
         env = VectorEnv(EnvConfig(scenario=str(path)), 1, network=net, autoreset=False)
     climb = np.full((1, env.max_aircraft), 2, dtype=np.int64)
+    _warm_up(env, climb)
     obs, _ = env.reset(seed=seed)
     steps = airborne = peak = 0
     t0 = time.perf_counter()

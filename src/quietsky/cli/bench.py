@@ -22,16 +22,23 @@ def cmd_bench(args) -> int:
         f"{substeps} substeps"
     )
     print(f"machine: {machine()}")
+    both = args.kernel == "both"
     print(
-        f"{'what':>4}  {'num_envs':>8}  {'aircraft-steps/s':>16}  {'episodes':>8}  "
-        f"{'seconds':>7}  {'peak RSS MB':>11}"
+        f"{'what':>4}  {'num_envs':>8}  {'kernel':>6}  {'aircraft-steps/s':>16}  "
+        f"{'episodes':>8}  {'seconds':>7}  {'peak RSS MB':>11}" + ("  vs numpy" if both else "")
     )
     for kind in kinds:
-        for r in bench(kind, args.scenario, envs, args.min_seconds, substeps):
-            print(
-                f"{kind:>4}  {r['num_envs']:>8}  {r['rate']:>16,.0f}  {r['episodes']:>8}  "
-                f"{r['seconds']:>7.1f}  {r['peak_rss_mb']:>11.0f}"
-            )
+        for n in envs:  # with both: the reference, then the kernels, back to back
+            rows = [
+                bench(kind, args.scenario, (n,), args.min_seconds, substeps, k)[0]
+                for k in (("numpy", "numba") if both else (args.kernel,))
+            ]
+            for r in rows:
+                ratio = f"  {r['rate'] / rows[0]['rate']:>7.2f}x" if both else ""
+                print(
+                    f"{kind:>4}  {r['num_envs']:>8}  {r['kernel']:>6}  {r['rate']:>16,.0f}  "
+                    f"{r['episodes']:>8}  {r['seconds']:>7.1f}  {r['peak_rss_mb']:>11.0f}{ratio}"
+                )
     return 0
 
 

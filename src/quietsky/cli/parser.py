@@ -617,6 +617,13 @@ def _bench(sub) -> None:
             default=3.0,
             help="timed stepping per configuration (default 3)",
         )
+        b.add_argument(
+            "--kernel",
+            choices=("auto", "numba", "numpy", "both"),
+            default="auto",
+            help="simulator kernels: auto (numba when installed), numba, numpy (the reference), "
+            "or both, back to back per configuration, with their ratio (default auto)",
+        )
         if name == "sim":
             b.add_argument(
                 "--vs-bluesky",
