@@ -119,9 +119,7 @@ def bench(
     out = []
     for n in envs:
         q = ctx.Queue()
-        p = ctx.Process(
-            target=_worker, args=(kind, scenario, n, min_seconds, substeps, q, kernel)
-        )
+        p = ctx.Process(target=_worker, args=(kind, scenario, n, min_seconds, substeps, q, kernel))
         p.start()
         res = q.get()
         p.join()
