@@ -70,3 +70,119 @@ def fill_intruders(intr, mask, fo, ft, d, dz, rank, K, prev, d_comm, m_to_ft, sp
         kept[n] = p
         n += 1
     return kept[:n]
+
+
+@numba.njit(cache=True)
+def own_rows(
+    own, airborne, done_now, alt, tgt, prev, zone_iv, zb_zone, ambient, route, layer, s_m, ac,
+    route_length, hi, alt_scale, a_lo, a_span, num_layers,
+):  # fmt: skip
+    """The base ownship features 0-4 (into ``own``, the first ``hi`` slots), the action mask
+    and the per-slot arrays of :class:`~quietsky.env.observation.Observation`."""
+    E, A = airborne.shape
+    mask = np.zeros((E, A, 3), dtype=np.bool_)
+    route_o = np.zeros((E, A), dtype=np.int64)
+    layer_o = np.zeros((E, A), dtype=np.int64)
+    remaining = np.zeros((E, A))
+    aircraft = np.full((E, A), -1, dtype=np.int64)
+    for e in range(E):
+        for a in range(A):
+            mask[e, a, 1] = True
+            act = airborne[e, a]
+            if act:
+                route_o[e, a] = route[e, a]
+                layer_o[e, a] = layer[e, a]
+                remaining[e, a] = route_length[route[e, a]] - s_m[e, a]
+                aircraft[e, a] = ac[e, a]
+            if a >= hi:
+                continue
+            w = 1.0 if (act or done_now[e, a]) else 0.0
+            level = act and alt[e, a] == tgt[e, a]
+            mask[e, a, 0] = level and layer[e, a] > 0
+            mask[e, a, 2] = level and layer[e, a] < num_layers - 1
+            own[e, a, 0] = min(max(alt[e, a] * alt_scale, 0.0), 1.0) * w
+            own[e, a, 1] = 1.0 if (alt[e, a] != tgt[e, a] and w == 1.0) else 0.0
+            own[e, a, 2] = min(max(tgt[e, a] * alt_scale, 0.0), 1.0) * w
+            own[e, a, 3] = prev[e, a] * w / 2.0
+            amb = ambient[zb_zone[zone_iv[e, a]]]
+            own[e, a, 4] = w * min(max((amb - a_lo) / a_span, 0.0), 1.0)
+    return mask, route_o, layer_o, remaining, aircraft
+
+
+@numba.njit(cache=True)
+def pair_table(fi, fj, d2, dz, present, radius2):
+    """The directed pairs of :func:`quietsky.env.observation.pair_table`: every listed pair
+    closer than ``sqrt(radius2)`` with both ends present, first as (i, j), then as (j, i)."""
+    m = fi.size
+    n = 0
+    for k in range(m):
+        if d2[k] < radius2 and present[fi[k]] and present[fj[k]]:
+            n += 1
+    own = np.empty(2 * n, dtype=np.int64)
+    other = np.empty(2 * n, dtype=np.int64)
+    d = np.empty(2 * n)
+    dzo = np.empty(2 * n)
+    r = 0
+    for k in range(m):
+        if d2[k] < radius2 and present[fi[k]] and present[fj[k]]:
+            own[r], other[r] = fi[k], fj[k]
+            own[n + r], other[n + r] = fj[k], fi[k]
+            d[r] = d[n + r] = np.sqrt(d2[k])
+            dzo[r] = dz[k]
+            dzo[n + r] = -dz[k]
+            r += 1
+    return own, other, d, dzo
+
+
+@numba.njit(cache=True)
+def noise_rewards(r_noise, acted, alt, target, layer, layer_noise, paper, prm):
+    """R_noise of :class:`quietsky.env.reward.Reward` into ``r_noise`` [E, W]: the layer's value
+    for level aircraft, :func:`~quietsky.env.reward.noise_term` for the others (``paper``: its
+    paper variant). ``prm``: (m_to_ft, a, b, c, lo, span, lo_ft, hi_ft, lg_hi, slope)."""
+    E, W = acted.shape
+    m_to_ft, a_, b_, c_, lo, span = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
+    for e in range(E):
+        for s in range(W):
+            if not acted[e, s]:
+                continue
+            if alt[e, s] == target[e, s]:
+                r_noise[e, s] = layer_noise[layer[e, s]]
+                continue
+            d = alt[e, s] * m_to_ft
+            if paper:
+                if d > 0:
+                    lg = np.log10(d)
+                    n = a_ + b_ * lg + c_ * lg * lg
+                else:
+                    n = 0.0
+                r_noise[e, s] = (n - lo) / span
+            else:  # noise.sel_db, then clipped
+                lg = np.log10(min(max(d, prm[6]), prm[7]))
+                n = a_ + b_ * lg + c_ * lg * lg
+                if d > prm[7]:
+                    n = n + prm[9] * (np.log10(max(d, prm[7])) - prm[8])
+                r_noise[e, s] = min(max((n - lo) / span, 0.0), 1.0)
+
+
+@numba.njit(cache=True)
+def same_layer_counts(
+    fi, fj, d, dz, acted, airborne, alt, route, s_m, route_length, d_comm, v_thr, paper,
+    goal_m, los_m, paper_m_to_ft, gate_ft, floor_m,
+):  # fmt: skip
+    """n_same of :func:`quietsky.env.reward.same_layer_counts` (flat [E * A] inputs)."""
+    n = np.zeros(acted.size, dtype=np.int64)
+    for k in range(fi.size):
+        i, j = fi[k], fj[k]
+        if not (d[k] < d_comm and abs(dz[k]) < v_thr and acted[i]):
+            continue
+        if paper:
+            remaining = route_length[route[j]] - s_m[j]
+            if remaining < goal_m and d[k] > los_m:
+                continue
+            if not alt[i] * paper_m_to_ft >= gate_ft:
+                continue
+        else:
+            if not airborne[j] or not alt[i] >= floor_m:
+                continue
+        n[i] += 1
+    return n

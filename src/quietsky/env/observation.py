@@ -201,6 +201,13 @@ def pair_table(sim, radius_m: float) -> PairTable:
             f"{radius_m:g} m asked for; create it with neighbour_radius_m={radius_m:g}"
         )
     present = (st.airborne | st.done_now).reshape(-1)
+    if sim.compiled:  # the same table, compiled (quietsky.env.kernels)
+        from quietsky.env import kernels
+
+        arrays = kernels.pair_table(
+            st.cand_fi, st.cand_fj, st.cand_d2_m2, st.cand_dz_m, present, radius_m * radius_m
+        )
+        return PairTable(*arrays, st.max_aircraft)
     keep = (st.cand_d2_m2 < radius_m * radius_m) & present[st.cand_fi] & present[st.cand_fj]
     fi, fj = st.cand_fi[keep], st.cand_fj[keep]
     d = np.sqrt(st.cand_d2_m2[keep])
@@ -282,14 +289,30 @@ def build_observation(
     rich = cfg.features == "rich"
     own = np.zeros((E, A, len(own_names) + int(cfg.rho_input)), dtype=np.float32)
     w = present[:, :hi]
-    alt, tgt = st.alt_m[:, :hi], st.target_alt_m[:, :hi]
-    amb = net.zone_ambient_db[net.zb_zone[st.zone_iv[:, :hi]]]
-    own[:, :hi, 0] = np.clip(alt * (M_TO_FT / top_ft), 0.0, 1.0) * w
-    own[:, :hi, 1] = (alt != tgt) & w
-    own[:, :hi, 2] = np.clip(tgt * (M_TO_FT / top_ft), 0.0, 1.0) * w
-    own[:, :hi, 3] = prev[:, :hi] * w / 2.0
     a_lo, a_hi = _network_ambient_scale(net)
-    own[:, :hi, 4] = w * np.clip((amb - a_lo) / (a_hi - a_lo), 0.0, 1.0)
+    if sim.compiled:  # the same features, compiled (quietsky.env.kernels)
+        from quietsky.env import kernels
+
+        slots = kernels.own_rows(
+            own, active, st.done_now, st.alt_m, st.target_alt_m, prev, st.zone_iv, net.zb_zone,
+            net.zone_ambient_db, st.route, st.layer, st.s_m, st.ac, net.route_length_m, hi,
+            M_TO_FT / top_ft, a_lo, a_hi - a_lo, net.num_layers,
+        )  # fmt: skip
+    else:
+        alt, tgt = st.alt_m[:, :hi], st.target_alt_m[:, :hi]
+        amb = net.zone_ambient_db[net.zb_zone[st.zone_iv[:, :hi]]]
+        own[:, :hi, 0] = np.clip(alt * (M_TO_FT / top_ft), 0.0, 1.0) * w
+        own[:, :hi, 1] = (alt != tgt) & w
+        own[:, :hi, 2] = np.clip(tgt * (M_TO_FT / top_ft), 0.0, 1.0) * w
+        own[:, :hi, 3] = prev[:, :hi] * w / 2.0
+        own[:, :hi, 4] = w * np.clip((amb - a_lo) / (a_hi - a_lo), 0.0, 1.0)
+        slots = (
+            action_mask(sim),
+            np.where(active, st.route, 0),
+            np.where(active, st.layer, 0).astype(np.int64),
+            np.where(active, net.route_length_m[st.route] - st.s_m, 0.0),
+            np.where(active, st.ac, -1),
+        )
     if rich:
         rich_own_features(sim, own, w, hi)
     if cfg.rho_input:
@@ -337,20 +360,21 @@ def build_observation(
         if rich:
             flat[row, 3:] = rich_intruder_features(sim, fo, ft, d)
 
-    layers = np.asarray(sc.layers_ft, dtype=np.float64)
+    layers = sc.layers_ft
+    spacing = min(b - a for a, b in zip(layers, layers[1:])) if len(layers) > 1 else 1.0
     return Observation(
         own=own,
         intr=intr,
         intr_mask=mask,
-        action_mask=action_mask(sim),
+        action_mask=slots[0],
         active=active.copy(),
-        route=np.where(active, st.route, 0),
-        layer=np.where(active, st.layer, 0).astype(np.int64),
+        route=slots[1],
+        layer=slots[2],
         layer_span_ft=span_ft,
-        layer_spacing_ft=float(np.diff(layers).min()) if layers.size > 1 else 1.0,
+        layer_spacing_ft=float(spacing),
         num_layers=net.num_layers,
-        remaining_m=np.where(active, net.route_length_m[st.route] - st.s_m, 0.0),
-        aircraft=np.where(active, st.ac, -1),
+        remaining_m=slots[3],
+        aircraft=slots[4],
     )
 
 

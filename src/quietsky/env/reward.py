@@ -129,6 +129,18 @@ def same_layer_counts(
     sc = net.scenario
     sep = sc.separation
     fi, fj = pairs.f_own, pairs.f_other
+    E, A = st.airborne.shape
+    if sim.compiled:  # the same counts, compiled (quietsky.env.kernels)
+        from quietsky.env import kernels
+
+        n = kernels.same_layer_counts(
+            fi, fj, pairs.d_m, pairs.dz_m, st.acted.reshape(-1), st.airborne.reshape(-1),
+            st.alt_m.reshape(-1), st.route.reshape(-1), st.s_m.reshape(-1), net.route_length_m,
+            float(sep.communication_distance_m), float(vertical_threshold_m), variant == "paper",
+            float(sep.goal_distance_m), float(sep.los_distance_m), PAPER_M_TO_FT,
+            float(paper_gate_ft(sc.layers_ft)), float(net.layers_m[0] - 1e-6),
+        )  # fmt: skip
+        return n.reshape(E, A)
     sel = (pairs.d_m < sep.communication_distance_m) & (np.abs(pairs.dz_m) < vertical_threshold_m)
     sel &= st.acted.reshape(-1)[fi]
     alt_own = st.alt_m.reshape(-1)[fi]
@@ -140,7 +152,6 @@ def same_layer_counts(
     else:
         sel &= st.airborne.reshape(-1)[fj]
         sel &= alt_own >= net.layers_m[0] - 1e-6
-    E, A = st.airborne.shape
     return np.bincount(fi[sel], minlength=E * A).reshape(E, A)
 
 
@@ -210,6 +221,22 @@ class Reward:
         self.layers_ft = net.scenario.layers_ft
         self.layer_noise = noise_term(net.layers_m, self.layers_ft, curve, variant)
 
+    def _kernel_params(self) -> np.ndarray:
+        """The constants of :func:`noise_term`, as it computes them (the compiled kernel's)."""
+        c, layers = self.curve, self.layers_ft
+        if self.variant == "paper":
+            lo = noise.sel_raw_db(float(layers[-1]), c)
+            span = noise.sel_raw_db(0.1, c) - lo
+            m_to_ft = PAPER_M_TO_FT
+        else:
+            lo = noise.sel_db(layers[-1], c)
+            span = noise.sel_db(layers[0], c) - lo
+            m_to_ft = M_TO_FT
+        d_lo, d_hi = noise.NPD_VALID_RANGE_FT
+        lg_hi = np.log10(d_hi)
+        slope = c.b + 2.0 * c.c * lg_hi
+        return np.array([m_to_ft, c.a, c.b, c.c, lo, span, d_lo, d_hi, lg_hi, slope])
+
     def __call__(self, sim, pairs: PairTable, rho: np.ndarray | None = None) -> RewardTerms:
         """The step's terms; ``rho`` [E] gives each env its own noise weight (a
         rho-conditioned training run), default the configuration's."""
@@ -220,9 +247,17 @@ class Reward:
         alt = st.alt_m[:, :hi]
         level = alt == st.target_alt_m[:, :hi]
         r_noise = np.zeros((E, A))
-        r_noise[:, :hi] = np.where(acted, self.layer_noise[st.layer[:, :hi]], 0.0)
-        e, a = np.nonzero(acted & ~level)
-        r_noise[e, a] = noise_term(alt[e, a], self.layers_ft, self.curve, self.variant)
+        if sim.compiled:  # the same terms, compiled (quietsky.env.kernels)
+            from quietsky.env import kernels
+
+            kernels.noise_rewards(
+                r_noise[:, :hi], acted, alt, st.target_alt_m[:, :hi], st.layer[:, :hi],
+                self.layer_noise, self.variant == "paper", self._kernel_params(),
+            )  # fmt: skip
+        else:
+            r_noise[:, :hi] = np.where(acted, self.layer_noise[st.layer[:, :hi]], 0.0)
+            e, a = np.nonzero(acted & ~level)
+            r_noise[e, a] = noise_term(alt[e, a], self.layers_ft, self.curve, self.variant)
         if self.separation == "risk":
             n_same = conflict_counts(sim, pairs, self.vertical_threshold_m)
         else:

@@ -494,6 +494,8 @@ class Simulator:
 
     def _apply_commands(self, a: np.ndarray, act: np.ndarray, hi: int) -> None:
         st = self.state
+        if self._kernel:
+            return self._kernel.apply_commands(self, a, act, hi)
         level = act & (st.alt_m[:, :hi] == st.target_alt_m[:, :hi])
         layer = st.layer[:, :hi].astype(np.int64)
         new = np.minimum(np.maximum(layer + a.astype(np.int64) - 1, 0), self.net.num_layers - 1)
@@ -735,7 +737,8 @@ class Simulator:
             st.cand_age = 0
             in_los = np.flatnonzero(st.cand_los)
             los_keys = (st.cand_e[in_los] * A + st.cand_i[in_los]) * A + st.cand_j[in_los]
-            st.cand_e, st.cand_i, st.cand_j = close_pairs(
+            find = self._kernel.close_pairs if self._kernel else close_pairs
+            st.cand_e, st.cand_i, st.cand_j = find(
                 st.x_m[:, :hi],
                 st.y_m[:, :hi],
                 st.alt_m[:, :hi],
@@ -761,14 +764,18 @@ class Simulator:
             st.cand_i = np.concatenate([st.cand_i, ni])
             st.cand_j = np.concatenate([st.cand_j, nj])
             st.cand_los = np.concatenate([st.cand_los, np.zeros(ne.size, dtype=bool)])
+        x, y, alt = st.x_m.reshape(-1), st.y_m.reshape(-1), st.alt_m.reshape(-1)
+        if self._kernel:
+            st.cand_fi, st.cand_fj, st.cand_d2_m2, st.cand_dz_m = self._kernel.refresh_pairs(
+                st.cand_e, st.cand_i, st.cand_j, A, x, y, alt
+            )
+            return
         st.cand_fi = st.cand_e * A + st.cand_i
         st.cand_fj = st.cand_e * A + st.cand_j
         fi, fj = st.cand_fi, st.cand_fj
-        x, y = st.x_m.reshape(-1), st.y_m.reshape(-1)
         dx = x[fi] - x[fj]
         dy = y[fi] - y[fj]
         st.cand_d2_m2 = dx * dx + dy * dy
-        alt = st.alt_m.reshape(-1)
         st.cand_dz_m = alt[fi] - alt[fj]
 
     def _end_episodes(self, live: np.ndarray) -> None:

@@ -349,6 +349,34 @@ class CompiledKernels:
             sim.step_energy_change_j[:, :hi], float(mo.dt_s), int(mo.substeps), self._power,
         )  # fmt: skip
 
+    def apply_commands(self, sim, a, act, hi: int) -> None:
+        """``Simulator._apply_commands``, compiled."""
+        st = sim.state
+        apply_commands(
+            a, act, st.alt_m[:, :hi], st.target_alt_m[:, :hi], st.layer[:, :hi],
+            st.last_action[:, :hi], st.last_effective[:, :hi], sim.began_climb[:, :hi],
+            sim.metrics.altitude_changes, sim.net.layers_m,
+        )  # fmt: skip
+
+    @staticmethod
+    def close_pairs(x_m, y_m, alt_m, mask, radius_h_m, radius_v_m=np.inf):
+        """:func:`quietsky.sim.separation.close_pairs`, compiled (the same pairs, in order)."""
+        fe, fa = np.nonzero(mask)
+        if fe.size < 2:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty, empty
+        x, y = x_m[fe, fa], y_m[fe, fa]
+        span = float(np.ptp(x)) + 2.0 * radius_h_m + 1.0
+        rank_key = fe * span + (x - x.min())
+        return close_pairs(
+            fe, fa, x, y, alt_m[fe, fa], float(radius_h_m), float(radius_v_m), rank_key
+        )
+
+    @staticmethod
+    def refresh_pairs(ce, ci, cj, A, x, y, alt):
+        """The neighbour list's flat indices and separations (``Simulator._update_neighbours``)."""
+        return refresh_pairs(ce, ci, cj, int(A), x, y, alt)
+
     def clean_los(self, sim, mo: StepMotion, near) -> None:
         """``Simulator._clean_los``, compiled: continuous LOS over the substeps of the pairs
         ``near`` that can reach d_los (into ``sim.metrics`` and the neighbour list's flags)."""
@@ -792,3 +820,128 @@ def _paper_noise(
                 if inc > 0:
                     zone_sum[e, z] += inc
                     zone_count[e, z] += 1
+
+
+# -- the altitude commands (Simulator._apply_commands) -----------------------------------------
+
+
+@numba.njit(cache=True)
+def apply_commands(
+    a, act, alt, target, layer, last_action, last_effective, began_climb, changes, layers_m
+):  # fmt: skip
+    """Apply the commands ``a`` [E, W] of the slots in ``act`` that are level (the first W
+    slots of the state arrays)."""
+    E, W = a.shape
+    top = layers_m.size - 1
+    for e in range(E):
+        n = 0
+        for s in range(W):
+            lv = act[e, s] and alt[e, s] == target[e, s]
+            old = np.int64(layer[e, s])
+            new = min(max(old + np.int64(a[e, s]) - 1, 0), top)
+            moved = lv and new != old
+            n += moved
+            began_climb[e, s] = moved and new > old
+            if lv:
+                layer[e, s] = new
+                last_effective[e, s] = a[e, s] if moved else 1
+            if moved:
+                target[e, s] = layers_m[new]
+            if act[e, s]:
+                last_action[e, s] = a[e, s]
+        changes[e] += n
+
+
+# -- the neighbour list (separation.close_pairs, Simulator._update_neighbours) ----------------
+
+
+@numba.njit(cache=True)
+def close_pairs(fe, fa, x, y, alt, radius_h, radius_v, rank_key):
+    """:func:`quietsky.sim.separation.close_pairs` on the masked points ``(fe, fa)`` with
+    positions ``x, y, alt`` [n]: the same pairs in the same order. ``rank_key`` [n] is its
+    (env, x) key; ranks break ties by index (a stable sort)."""
+    n = fe.size
+    xmin = x.min()
+    ymin = y.min()
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    for p in range(n):
+        cx[p] = np.int64(np.floor((x[p] - xmin) / radius_h))
+        cy[p] = np.int64(np.floor((y[p] - ymin) / radius_h)) + 1
+    rows = cy.max() + 2
+    cols = cx.max() + 2
+    key = (fe * cols + cx) * rows + cy
+    order = np.argsort(key, kind="mergesort")
+    ks = key[order]
+    r2 = radius_h * radius_h
+    check_v = np.isfinite(radius_v)
+    cap = 16 * n + 16
+    pp = np.empty(cap, dtype=np.int64)
+    qq = np.empty(cap, dtype=np.int64)
+    m = 0
+    for u in range(n):
+        for c in range(5):  # own cell (later points), then the half stencil
+            if c == 0:
+                lo, hi = u + 1, np.searchsorted(ks, ks[u], side="right")
+            else:
+                dcx = 0 if c == 1 else 1
+                dcy = 1 if c == 1 else c - 3
+                t = ks[u] + dcx * rows + dcy
+                lo = np.searchsorted(ks, t, side="left")
+                hi = np.searchsorted(ks, t, side="right")
+            for v in range(lo, hi):
+                p, q = order[u], order[v]
+                dx = x[p] - x[q]
+                dy = y[p] - y[q]
+                if not dx * dx + dy * dy < r2:
+                    continue
+                if check_v and not abs(alt[p] - alt[q]) < radius_v:
+                    continue
+                if m == cap:
+                    cap *= 2
+                    pp2 = np.empty(cap, dtype=np.int64)
+                    qq2 = np.empty(cap, dtype=np.int64)
+                    pp2[:m] = pp[:m]
+                    qq2[:m] = qq[:m]
+                    pp, qq = pp2, qq2
+                pp[m] = p
+                qq[m] = q
+                m += 1
+    rank = np.empty(n, dtype=np.int64)
+    by_x = np.argsort(rank_key, kind="mergesort")
+    for r in range(n):
+        rank[by_x[r]] = r
+    pair_key = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        rp, rq = rank[pp[k]], rank[qq[k]]
+        pair_key[k] = min(rp, rq) * n + max(rp, rq)
+    srt = np.argsort(pair_key)  # unique keys: any sort gives this order
+    ce = np.empty(m, dtype=np.int64)
+    ci = np.empty(m, dtype=np.int64)
+    cj = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        p, q = pp[srt[k]], qq[srt[k]]
+        ce[k] = fe[p]
+        ci[k] = min(fa[p], fa[q])
+        cj[k] = max(fa[p], fa[q])
+    return ce, ci, cj
+
+
+@numba.njit(cache=True)
+def refresh_pairs(ce, ci, cj, A, x, y, alt):
+    """Flat slot indices and current separations of the listed pairs (flat state arrays)."""
+    m = ce.size
+    fi = np.empty(m, dtype=np.int64)
+    fj = np.empty(m, dtype=np.int64)
+    d2 = np.empty(m)
+    dz = np.empty(m)
+    for k in range(m):
+        a = ce[k] * A + ci[k]
+        b = ce[k] * A + cj[k]
+        fi[k] = a
+        fj[k] = b
+        dx = x[a] - x[b]
+        dy = y[a] - y[b]
+        d2[k] = dx * dx + dy * dy
+        dz[k] = alt[a] - alt[b]
+    return fi, fj, d2, dz
