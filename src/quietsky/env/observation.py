@@ -238,6 +238,17 @@ def paper_intruder_filter(sim, pairs: PairTable) -> np.ndarray:
     """[P] bool: pairs kept by the reference filter (b), (e), (f), (g) of spec 3.3."""
     st, net = sim.state, sim.net
     sep = net.scenario.separation
+    if sim.compiled:  # the same filter, compiled (quietsky.sim.kernels)
+        from quietsky.sim import kernels
+
+        return kernels.paper_intruder_keep(
+            pairs.f_own, pairs.f_other, pairs.d_m, st.max_aircraft, st.route.reshape(-1),
+            st.s_m.reshape(-1), st.leg.reshape(-1), st.x_m.reshape(-1), st.y_m.reshape(-1),
+            st.zone_iv.reshape(-1), net.zb_link_paper, net.link_reverse, net.route_length_m,
+            float(sep.goal_distance_m), float(sep.los_distance_m), net.suffix_hits,
+            net.route_segs, net.route_leg_first, net.leg_last, net.leg_end_xy_m,
+            net.route_legs_xy_m,
+        )  # fmt: skip
     e, i, j = pairs.e, pairs.own, pairs.other
     remaining = net.route_length_m[st.route[e, j]] - st.s_m[e, j]
     keep = ~((remaining < sep.goal_distance_m) & (pairs.d_m > sep.los_distance_m))

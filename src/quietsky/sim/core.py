@@ -378,6 +378,11 @@ class Simulator:
         st, net, cfg = self.state, self.net, self.config
         perf = net.scenario.performance
         route = st.route[:, :hi]
+        if self._kernel:
+            tas0, limit = self._kernel.cruise_inputs(self, hi)
+        else:
+            tas0 = self.layer_tas_mps[st.layer[:, :hi]]
+            limit = net.route_length_m[route] - self.goal_m
         return (self._kernel.advance if self._kernel else advance)(
             act=act,
             route=route,
@@ -395,8 +400,8 @@ class Simulator:
             vs_mps=st.vs_mps[:, :hi],
             gs_mps=st.gs_mps[:, :hi],
             target_m=st.target_alt_m[:, :hi],
-            level_tas_mps=self.layer_tas_mps[st.layer[:, :hi]],
-            limit_m=net.route_length_m[route] - self.goal_m,
+            level_tas_mps=tas0,
+            limit_m=limit,
             net=net,
             tas=self.tas,
             dt_s=cfg.dt_s,
@@ -618,7 +623,9 @@ class Simulator:
             )  # fmt: skip
         flag = np.zeros(act.shape, dtype=bool)
         ce, ci, cj, _ = near
-        if ce.size:
+        if ce.size and self._kernel:
+            flag = self._kernel.paper_los_flags(self, hi, near, zi, act & ~first_step)
+        elif ce.size:
             dx = st.x_m[ce, ci] - st.x_m[ce, cj]
             dy = st.y_m[ce, ci] - st.y_m[ce, cj]
             dz = st.alt_m[ce, ci] - st.alt_m[ce, cj]
@@ -644,9 +651,12 @@ class Simulator:
                 pe, pi, pj = pe[ok], pi[ok], pj[ok]
                 flag[pe, pi] |= own[pe, pi]
                 flag[pe, pj] |= own[pe, pj]
-        M.sample_paper_los(
-            self.metrics, hi, flag, act & ~first_step, self.config.decision_interval_s
-        )
+        if self._kernel:
+            self._kernel.paper_los_sample(self, hi, flag, act & ~first_step)
+        else:
+            M.sample_paper_los(
+                self.metrics, hi, flag, act & ~first_step, self.config.decision_interval_s
+            )
 
     def _link_zone(self, zi: np.ndarray) -> np.ndarray:
         link = self.net.zb_link_paper[zi]
@@ -712,6 +722,8 @@ class Simulator:
         reference's "80" or "0"), like aircraft held on the ground; then the target layer."""
         st = self.state
         hi = self.window()
+        if self._kernel:
+            return self._kernel.paper_altitude_sample(self, first_step, hi)
         present = st.used[:, :hi] & ~st.finished[:, None]
         present &= st.t_spawn_s[:, :hi] < st.t_s[:, None]
         ground = ~st.acted[:, :hi]

@@ -377,6 +377,41 @@ class CompiledKernels:
         """The neighbour list's flat indices and separations (``Simulator._update_neighbours``)."""
         return refresh_pairs(ce, ci, cj, int(A), x, y, alt)
 
+    def cruise_inputs(self, sim, hi: int):
+        """``level_tas_mps`` and ``limit_m`` of ``Simulator._move`` (the same values)."""
+        st, net = sim.state, sim.net
+        return cruise_inputs(
+            st.layer[:, :hi], sim.layer_tas_mps, st.route[:, :hi], net.route_length_m,
+            float(sim.goal_m),
+        )  # fmt: skip
+
+    def paper_los_sample(self, sim, hi: int, flag, acted) -> None:
+        """:func:`quietsky.metrics.sample_paper_los`, compiled."""
+        ms = sim.metrics
+        paper_los_sample(
+            flag, acted, ms.paper_flag[:, :hi], ms.paper_los_events, ms.paper_los_seconds,
+            float(sim.config.decision_interval_s),
+        )  # fmt: skip
+
+    def paper_altitude_sample(self, sim, first_step, hi: int) -> None:
+        """``Simulator._sample_paper_altitude``, compiled."""
+        st = sim.state
+        paper_altitude_sample(
+            st.used, st.finished, st.t_spawn_s, st.t_s, st.acted, first_step, st.layer,
+            sim.metrics.paper_alt_counts, int(hi),
+        )  # fmt: skip
+
+    def paper_los_flags(self, sim, hi: int, near, zi, own):
+        """The LOS flags of ``Simulator._paper_samples``, compiled."""
+        st, net = sim.state, sim.net
+        ce, ci, cj, _ = near
+        return paper_los_flags(
+            ce, ci, cj, st.x_m[:, :hi], st.y_m[:, :hi], st.alt_m[:, :hi], zi, net.zb_link_paper,
+            net.link_reverse, st.route[:, :hi], st.leg[:, :hi], own, float(sim.d_los_m**2),
+            net.suffix_hits, net.route_segs, net.route_leg_first, net.leg_last,
+            self.leg_end_xy, net.route_legs_xy_m,
+        )  # fmt: skip
+
     def clean_los(self, sim, mo: StepMotion, near) -> None:
         """``Simulator._clean_los``, compiled: continuous LOS over the substeps of the pairs
         ``near`` that can reach d_los (into ``sim.metrics`` and the neighbour list's flags)."""
@@ -945,3 +980,182 @@ def refresh_pairs(ce, ci, cj, A, x, y, alt):
         d2[k] = dx * dx + dy * dy
         dz[k] = alt[a] - alt[b]
     return fi, fj, d2, dz
+
+
+@numba.njit(cache=True)
+def cruise_inputs(layer, layer_tas, route, route_length, goal_m):
+    """The cruise TAS at each slot's layer and the progress beyond which it has arrived
+    (``Simulator._move``'s two gathers, in one pass)."""
+    E, W = layer.shape
+    tas0 = np.empty((E, W))
+    limit = np.empty((E, W))
+    for e in range(E):
+        for a in range(W):
+            tas0[e, a] = layer_tas[layer[e, a]]
+            limit[e, a] = route_length[route[e, a]] - goal_m
+    return tas0, limit
+
+
+# -- the paper protocol's decision-time samples (metrics.sample_paper_los / _altitude) ---------
+
+
+@numba.njit(cache=True)
+def paper_los_sample(flag, acted, paper_flag, events, seconds, interval_s):
+    """:func:`quietsky.metrics.sample_paper_los` (the first W slots of ``paper_flag``)."""
+    E, W = flag.shape
+    for e in range(E):
+        onsets = 0
+        flagged = 0
+        for a in range(W):
+            f = flag[e, a]
+            onsets += f and not paper_flag[e, a]
+            flagged += f
+            paper_flag[e, a] = f and acted[e, a]
+        events[e] += onsets
+        seconds[e] += flagged * interval_s
+
+
+@numba.njit(cache=True)
+def paper_altitude_sample(used, finished, t_spawn, t_s, acted, first_step, layer, counts, hi):
+    """:meth:`Simulator._sample_paper_altitude` and :func:`quietsky.metrics.sample_paper_altitude`:
+    key 0 on the ground (and in the creation step, ``first_step`` [E, W1]), else 1 + layer."""
+    E = used.shape[0]
+    w1 = first_step.shape[1]
+    for e in range(E):
+        if finished[e]:
+            continue
+        for a in range(hi):
+            if not (used[e, a] and t_spawn[e, a] < t_s[e]):
+                continue
+            ground = not acted[e, a] or (a < w1 and first_step[e, a])
+            counts[e, 0 if ground else 1 + np.int64(layer[e, a])] += 1
+
+
+# -- the paper protocol's LOS flags (Simulator._paper_samples, separation filters) -------------
+
+
+@numba.njit(cache=True, inline="always")
+def _point_segment_distance(px, py, ax, ay, bx, by):  # geometry.point_segment_distance_m
+    dx, dy = bx - ax, by - ay
+    ll = dx * dx + dy * dy
+    t = ((px - ax) * dx + (py - ay) * dy) / ll if ll > 0 else 0.0
+    t = _min(_max(t, 0.0), 1.0)
+    return math.hypot(px - (ax + t * dx), py - (ay + t * dy))
+
+
+@numba.njit(cache=True)
+def _segments_intersect(p1x, p1y, p2x, p2y, q1x, q1y, q2x, q2y, tol):
+    """:func:`quietsky.geometry.segments_intersect` for one pair of segments."""
+    rx, ry = p2x - p1x, p2y - p1y
+    sx, sy = q2x - q1x, q2y - q1y
+    o1 = rx * (q1y - p1y) - ry * (q1x - p1x)
+    o2 = rx * (q2y - p1y) - ry * (q2x - p1x)
+    o3 = sx * (p1y - q1y) - sy * (p1x - q1x)
+    o4 = sx * (p2y - q1y) - sy * (p2x - q1x)
+    if o1 * o2 < 0 and o3 * o4 < 0:
+        return True
+    d = _point_segment_distance(q1x, q1y, p1x, p1y, p2x, p2y)
+    d = _min(d, _point_segment_distance(q2x, q2y, p1x, p1y, p2x, p2y))
+    d = _min(d, _point_segment_distance(p1x, p1y, q1x, q1y, q2x, q2y))
+    d = _min(d, _point_segment_distance(p2x, p2y, q1x, q1y, q2x, q2y))
+    return d <= tol
+
+
+@numba.njit(cache=True)
+def _paths_meet(suffix, route_segs, route_first, leg_last, g, rh, h, include_current):
+    """:func:`quietsky.segments.paths_meet` for one pair."""
+    G = suffix.shape[0] - 1
+    if include_current:
+        row = g
+        k0 = h - route_first[rh]
+    else:
+        row = g + 1 if g < leg_last[g] else G
+        k0 = h - route_first[rh] + 1
+    for k in range(route_segs.shape[1]):
+        v = route_segs[rh, k]
+        if k >= k0 and v >= 0:
+            word = suffix[row, v >> 6]
+            if (word >> np.uint64(v & 63)) & np.uint64(1):
+                return True
+    return False
+
+
+@numba.njit(cache=True)
+def _remaining_paths_intersect(
+    ri, gi, xi, yi, rj, gj, xj, yj, suffix, route_segs, route_first, leg_last, leg_end_xy,
+    route_legs_xy,
+):  # fmt: skip
+    """:func:`quietsky.sim.separation.remaining_paths_intersect` for one pair."""
+    if _paths_meet(suffix, route_segs, route_first, leg_last, gi, rj, gj, False):
+        return True
+    if not _paths_meet(suffix, route_segs, route_first, leg_last, gi, rj, gj, True):
+        return False
+    ex_i, ey_i = leg_end_xy[gi, 0], leg_end_xy[gi, 1]
+    ex_j, ey_j = leg_end_xy[gj, 0], leg_end_xy[gj, 1]
+    if _segments_intersect(xi, yi, ex_i, ey_i, xj, yj, ex_j, ey_j, 1e-3):
+        return True
+    K = route_legs_xy.shape[1]
+    for side in range(2):
+        if side == 0:
+            px, py, ex, ey, r, g = xi, yi, ex_i, ey_i, rj, gj
+        else:
+            px, py, ex, ey, r, g = xj, yj, ex_j, ey_j, ri, gi
+        first = g - route_first[r]
+        for k in range(K):
+            if k > first and _segments_intersect(
+                px, py, ex, ey, route_legs_xy[r, k, 0, 0], route_legs_xy[r, k, 0, 1],
+                route_legs_xy[r, k, 1, 0], route_legs_xy[r, k, 1, 1], 1e-3,
+            ):  # fmt: skip
+                return True
+    return False
+
+
+@numba.njit(cache=True)
+def paper_los_flags(
+    ce, ci, cj, x, y, alt, zi, zb_link, link_reverse, route, leg, own, d_los2, suffix,
+    route_segs, route_first, leg_last, leg_end_xy, route_legs_xy,
+):  # fmt: skip
+    """The paper LOS flags [E, W] of ``Simulator._paper_samples``: each end that may count as
+    ownship (``own``) of a pair within d_los that the reference filters (f), (g), (e) keep."""
+    E, W = own.shape
+    flag = np.zeros((E, W), dtype=np.bool_)
+    for k in range(ce.size):
+        e, i, j = ce[k], ci[k], cj[k]
+        dx = x[e, i] - x[e, j]
+        dy = y[e, i] - y[e, j]
+        dz = alt[e, i] - alt[e, j]
+        if not dx * dx + dy * dy + dz * dz < d_los2:
+            continue
+        li, lj = zb_link[zi[e, i]], zb_link[zi[e, j]]
+        if li >= 0 and lj >= 0 and (li == lj or link_reverse[max(li, 0)] == lj):
+            continue
+        if not _remaining_paths_intersect(
+            route[e, i], leg[e, i], x[e, i], y[e, i], route[e, j], leg[e, j], x[e, j], y[e, j],
+            suffix, route_segs, route_first, leg_last, leg_end_xy, route_legs_xy,
+        ):  # fmt: skip
+            continue
+        flag[e, i] |= own[e, i]
+        flag[e, j] |= own[e, j]
+    return flag
+
+
+@numba.njit(cache=True)
+def paper_intruder_keep(
+    fo, ft, d, A, route, s_m, leg, x, y, zone_iv, zb_link, link_reverse, route_length, goal_m,
+    los_m, suffix, route_segs, route_first, leg_last, leg_end_xy, route_legs_xy,
+):  # fmt: skip
+    """:func:`quietsky.env.observation.paper_intruder_filter` over directed pairs of flat slot
+    indices (flat state arrays)."""
+    keep = np.zeros(fo.size, dtype=np.bool_)
+    for k in range(fo.size):
+        i, j = fo[k], ft[k]
+        if route_length[route[j]] - s_m[j] < goal_m and d[k] > los_m:
+            continue
+        li, lj = zb_link[zone_iv[i]], zb_link[zone_iv[j]]
+        if li >= 0 and lj >= 0 and (li == lj or link_reverse[max(li, 0)] == lj):
+            continue
+        keep[k] = _remaining_paths_intersect(
+            route[i], leg[i], x[i], y[i], route[j], leg[j], x[j], y[j], suffix, route_segs,
+            route_first, leg_last, leg_end_xy, route_legs_xy,
+        )  # fmt: skip
+    return keep
