@@ -101,7 +101,7 @@ def test_env_outputs_equal_the_reference(sa_net, monkeypatch, preset):
     assert episodes >= 2
 
 
-def test_rank_nearest_equals_the_reference(rng):
+def test_rank_nearest_equals_the_reference_below_k(rng):
     from quietsky.env import kernels
     from quietsky.env.observation import _rank_nearest
 
@@ -111,7 +111,9 @@ def test_rank_nearest_equals_the_reference(rng):
         d = rng.uniform(0, 2500, n)
         d[rng.random(n) < 0.3] = 100.0  # ties keep input order
         d[rng.random(n) < 0.05] = 1e5  # beyond the packed range
-        assert np.array_equal(kernels.rank_nearest(group, d, groups), _rank_nearest(group, d))
+        for K in (1, 3, 16, 500):
+            want = np.minimum(_rank_nearest(group, d), K)
+            assert np.array_equal(kernels.rank_nearest(group, d, groups, K), want)
 
 
 def test_kernel_choice_is_checked(sa_net, monkeypatch):

@@ -15,17 +15,17 @@ import numpy as np
 
 
 @numba.njit(cache=True)
-def rank_nearest(group, d_m, n_groups):
-    """Rank of each pair among the pairs of its ``group`` (0 <= group < n_groups) by distance
-    to 1/1024 m, ties in input order: ``_rank_nearest``'s result."""
+def rank_nearest(group, d_m, n_groups, K):
+    """``min(rank, K)`` of each pair among the pairs of its ``group`` (0 <= group < n_groups)
+    by distance to 1/1024 m, ties in input order: ``_rank_nearest``'s ranks below ``K``, and
+    ``K`` for every pair beyond the ``K`` nearest (the caller keeps only those below ``K``).
+
+    Each group keeps a sorted buffer of its ``K`` nearest so far, so the work is linear in the
+    pairs (plus the buffer insertions), not ``m log m`` per group."""
     n = group.size
-    rank = np.empty(n, dtype=np.int64)
+    rank = np.full(n, K, dtype=np.int64)
     if n == 0:
         return rank
-    dq = np.empty(n, dtype=np.int64)
-    for p in range(n):
-        v = d_m[p] * 1024.0
-        dq[p] = np.int64(v if v < 2.0**22 - 1 else 2.0**22 - 1)
     count = np.zeros(n_groups + 1, dtype=np.int64)
     for p in range(n):
         count[group[p] + 1] += 1
@@ -36,18 +36,27 @@ def rank_nearest(group, d_m, n_groups):
     for p in range(n):
         order[pos[group[p]]] = p
         pos[group[p]] += 1
+    bd = np.empty(K, dtype=np.int64)  # the buffer: quantised distances, ascending
+    bp = np.empty(K, dtype=np.int64)  # and their pairs
     for g in range(n_groups):
-        lo, hi = count[g], count[g + 1]
-        m = hi - lo
-        if m == 0:
-            continue
-        if m == 1:
-            rank[order[lo]] = 0
-            continue
-        keys = dq[order[lo:hi]]
-        within = np.argsort(keys, kind="mergesort")  # stable: ties keep input order
-        for r in range(m):
-            rank[order[lo + within[r]]] = r
+        c = 0
+        for u in range(count[g], count[g + 1]):
+            p = order[u]
+            v = d_m[p] * 1024.0
+            dq = np.int64(v if v < 2.0**22 - 1 else 2.0**22 - 1)
+            if c == K and dq >= bd[K - 1]:  # not nearer than the K-th: a later equal loses
+                continue
+            i = c if c < K else K - 1
+            while i > 0 and bd[i - 1] > dq:  # strictly: an earlier equal stays first
+                bd[i] = bd[i - 1]
+                bp[i] = bp[i - 1]
+                i -= 1
+            bd[i] = dq
+            bp[i] = p
+            if c < K:
+                c += 1
+        for r in range(c):
+            rank[bp[r]] = r
     return rank
 
 

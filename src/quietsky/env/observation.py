@@ -348,7 +348,7 @@ def build_observation(
         if sim.compiled:  # the same rows, compiled (quietsky.env.kernels)
             from quietsky.env import kernels
 
-            k = kernels.rank_nearest(fo, d, E * A)
+            k = kernels.rank_nearest(fo, d, E * A, K)
             keep = kernels.fill_intruders(
                 flat, mask.reshape(-1), fo, ft, d, dz, k, K, prev.reshape(-1), d_comm,
                 M_TO_FT, span_ft,

@@ -453,9 +453,14 @@ class Simulator:
             return
         gone = st.done_now
         flat = gone.reshape(-1)
-        keep = ~(flat[st.cand_fi] | flat[st.cand_fj])
-        for name in CAND_FIELDS:
-            setattr(st, name, getattr(st, name)[keep])
+        if self._kernel:
+            kept = self._kernel.drop_pairs(flat, *(getattr(st, name) for name in CAND_FIELDS))
+            for name, v in zip(CAND_FIELDS, kept):
+                setattr(st, name, v)
+        else:
+            keep = ~(flat[st.cand_fi] | flat[st.cand_fj])
+            for name in CAND_FIELDS:
+                setattr(st, name, getattr(st, name)[keep])
         e, a = np.nonzero(gone)
         clear_slots(st, e, a)
         self._window = None

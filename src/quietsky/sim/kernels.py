@@ -373,6 +373,11 @@ class CompiledKernels:
         )
 
     @staticmethod
+    def drop_pairs(gone, *pairs):
+        """The neighbour list's ``CAND_FIELDS`` arrays without the pairs of freed slots."""
+        return drop_pairs(gone, *pairs)
+
+    @staticmethod
     def refresh_pairs(ce, ci, cj, A, x, y, alt):
         """The neighbour list's flat indices and separations (``Simulator._update_neighbours``)."""
         return refresh_pairs(ce, ci, cj, int(A), x, y, alt)
@@ -1159,3 +1164,26 @@ def paper_intruder_keep(
             route_first, leg_last, leg_end_xy, route_legs_xy,
         )  # fmt: skip
     return keep
+
+
+@numba.njit(cache=True)
+def drop_pairs(gone, ce, ci, cj, fi, fj, d2, dz, los):
+    """The neighbour list without the pairs that have an end in ``gone`` (flat [E * A] bool):
+    ``Simulator._free_arrived``'s filter of the ``CAND_FIELDS`` arrays, in one pass."""
+    m = ce.size
+    n = 0
+    for k in range(m):
+        if not (gone[fi[k]] or gone[fj[k]]):
+            n += 1
+    o = (
+        np.empty(n, dtype=ce.dtype), np.empty(n, dtype=ci.dtype), np.empty(n, dtype=cj.dtype),
+        np.empty(n, dtype=fi.dtype), np.empty(n, dtype=fj.dtype), np.empty(n, dtype=d2.dtype),
+        np.empty(n, dtype=dz.dtype), np.empty(n, dtype=los.dtype),
+    )  # fmt: skip
+    r = 0
+    for k in range(m):
+        if not (gone[fi[k]] or gone[fj[k]]):
+            o[0][r], o[1][r], o[2][r], o[3][r] = ce[k], ci[k], cj[k], fi[k]
+            o[4][r], o[5][r], o[6][r], o[7][r] = fj[k], d2[k], dz[k], los[k]
+            r += 1
+    return o
