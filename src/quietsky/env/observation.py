@@ -239,9 +239,9 @@ def paper_intruder_filter(sim, pairs: PairTable) -> np.ndarray:
     st, net = sim.state, sim.net
     sep = net.scenario.separation
     if sim.compiled:  # the same filter, compiled (quietsky.sim.kernels)
-        from quietsky.sim import kernels
+        from quietsky.sim.kernels import separation
 
-        return kernels.paper_intruder_keep(
+        return separation.paper_intruder_keep(
             pairs.f_own, pairs.f_other, pairs.d_m, st.max_aircraft, st.route.reshape(-1),
             st.s_m.reshape(-1), st.leg.reshape(-1), st.x_m.reshape(-1), st.y_m.reshape(-1),
             st.zone_iv.reshape(-1), net.zb_link_paper, net.link_reverse, net.route_length_m,
