@@ -23,25 +23,19 @@ are sampled every 4 s.
 
 from __future__ import annotations
 
-import logging
-import os
-from dataclasses import dataclass, replace
-
 import numpy as np
 
 from quietsky import metrics as M
-from quietsky.dcb import check_dcb_nodes, dcb_active
 from quietsky.energy import POWER_PRESETS, step_energy_j
-from quietsky.errors import ConfigError
 from quietsky.network import Network
 from quietsky.noise import npd_curve
+from quietsky.sim import neighbours
 from quietsky.sim.atmosphere import TasTable
+from quietsky.sim.config import SIM_PRESETS, SimConfig, compiled_kernels
 from quietsky.sim.lateral import MIN_TURN_RAD, turn_radius_m
 from quietsky.sim.motion import StepMotion, advance
 from quietsky.sim.separation import (
-    close_pairs,
     los_in_interval,
-    pairs_with,
     paper_link_filter,
     remaining_paths_intersect,
 )
@@ -49,135 +43,8 @@ from quietsky.sim.state import WorldState, allocate, clear_slots, reset_envs
 from quietsky.sim.traffic import release_holds, spawn_departures
 from quietsky.units import KT_TO_MPS
 
-LOG = logging.getLogger(__name__)
-
-#: Choices of SimConfig.kernel.
-KERNELS = ("auto", "numba", "numpy")
-
-#: The neighbour list's per-pair arrays (filtered together when slots are freed).
-CAND_FIELDS = (
-    "cand_e",
-    "cand_i",
-    "cand_j",
-    "cand_fi",
-    "cand_fj",
-    "cand_d2_m2",
-    "cand_dz_m",
-    "cand_los",
-)
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """Simulator timing and capacity."""
-
-    decision_interval_s: float = 4.0  # one policy decision (and one paper sample) per interval
-    substeps: int = 4  # physics substeps per decision; separation is checked at each
-    max_episode_s: float = 4 * 3600.0  # truncation guard (South Austin finishes in ~2,700 s)
-    max_aircraft: int | None = None  # slots per env; None = every scheduled aircraft
-    neighbour_list_steps: int = 8  # decision steps between neighbour-list rebuilds (speed only)
-    # take-off: "aligned" (heading along the first leg) or "north" (the reference: one step
-    # due north with the spawn point as the active waypoint, then a turn onto the first link)
-    takeoff: str = "aligned"
-    # level capture: "zero" (vertical speed zeroed) or "residual" (the reference: it decays
-    # by accel x dt per step, so a change right after a capture starts faster; spec 2.2)
-    capture: str = "zero"
-    # departures scheduled before this time are created at it (the reference creates its
-    # t = 0 departures at 4 s, spec 2.3)
-    first_departure_s: float = 0.0
-    # ground-delay DCB (quietsky.dcb): minimum headway (s) between planned passages at every
-    # node (vertiports and link crossings); 0 = off. The delays are added to the schedule
-    # before the episode.
-    dcb_headway_s: float = 0.0
-    # per-node headways overriding it: (name, s) pairs, name "vertiports", "crossings" or a
-    # vertiport id (quietsky.dcb.node_headways)
-    dcb_nodes: tuple[tuple[str, float], ...] = ()
-    # rolling DCB: re-plan the flights not yet created every this many seconds from the env's
-    # own traffic (quietsky.dcb.rolling); 0 = the static plan only
-    dcb_replan_s: float = 0.0
-    # the motion step: "auto" (compiled with numba when it is installed, unless the environment
-    # variable QUIETSKY_KERNEL says "numpy"), "numba" or "numpy" (the reference). The same
-    # results bit for bit (quietsky.sim.motion_kernel); speed only.
-    kernel: str = "auto"
-
-    def __post_init__(self) -> None:
-        if not (isinstance(self.substeps, int) and self.substeps >= 1):
-            raise ConfigError(f"substeps must be an integer >= 1, got {self.substeps!r}")
-        if not self.decision_interval_s > 0:
-            raise ConfigError(f"decision_interval_s must be > 0, got {self.decision_interval_s!r}")
-        if not self.max_episode_s > 0:
-            raise ConfigError(f"max_episode_s must be > 0, got {self.max_episode_s!r}")
-        if not (isinstance(self.neighbour_list_steps, int) and self.neighbour_list_steps >= 1):
-            raise ConfigError(
-                f"neighbour_list_steps must be an integer >= 1, got {self.neighbour_list_steps!r}"
-            )
-        if self.max_aircraft is not None and self.max_aircraft < 1:
-            raise ConfigError(f"max_aircraft must be >= 1, got {self.max_aircraft!r}")
-        if self.takeoff not in ("aligned", "north"):
-            raise ConfigError(f"takeoff must be 'aligned' or 'north', got {self.takeoff!r}")
-        if self.capture not in ("zero", "residual"):
-            raise ConfigError(f"capture must be 'zero' or 'residual', got {self.capture!r}")
-        if not self.first_departure_s >= 0:
-            raise ConfigError(f"first_departure_s must be >= 0, got {self.first_departure_s!r}")
-        if not (0.0 <= self.dcb_headway_s <= 3600.0):
-            raise ConfigError(
-                f"dcb_headway_s must be in [0, 3600] s (0 = no DCB), got {self.dcb_headway_s!r}"
-            )
-        nodes = check_dcb_nodes(self.dcb_nodes)
-        object.__setattr__(self, "dcb_nodes", nodes)
-        if not (0.0 <= self.dcb_replan_s <= 86_400.0):
-            raise ConfigError(
-                f"dcb_replan_s must be in [0, 86400] s (0 = static DCB), got {self.dcb_replan_s!r}"
-            )
-        if self.kernel not in KERNELS:
-            raise ConfigError(f"kernel must be one of {', '.join(KERNELS)}, got {self.kernel!r}")
-        if self.dcb_replan_s and not self.dcb:
-            raise ConfigError("dcb_replan_s needs a DCB headway (dcb_headway_s or dcb_nodes)")
-
-    @property
-    def dcb(self) -> bool:
-        """Whether DCB plans ground delays at all."""
-        return dcb_active(self.dcb_headway_s, self.dcb_nodes)
-
-    @property
-    def dt_s(self) -> float:
-        return self.decision_interval_s / self.substeps
-
-    @classmethod
-    def paper(cls, **kw) -> SimConfig:
-        """The reference timing and motion: one 4 s step, separation sampled every 4 s, the
-        north take-off step, the residual vertical speed, t = 0 departures created at 4 s."""
-        return replace(
-            cls(substeps=1, takeoff="north", capture="residual", first_departure_s=4.0), **kw
-        )
-
-
-SIM_PRESETS = {"default": SimConfig(), "paper": SimConfig.paper()}
-
-
-def compiled_kernels(kernel: str, net: Network, tas: TasTable):
-    """The compiled kernels for ``SimConfig.kernel``: a
-    :class:`quietsky.sim.kernels.CompiledKernels` (the numpy reference's results, bit for bit),
-    or None for the numpy reference. ``"auto"`` compiles when numba is installed unless the
-    environment variable ``QUIETSKY_KERNEL`` is ``numpy``."""
-    if kernel == "auto":
-        kernel = os.environ.get("QUIETSKY_KERNEL", "") or "auto"
-        if kernel not in KERNELS:
-            raise ConfigError(
-                f"QUIETSKY_KERNEL must be one of {', '.join(KERNELS)}, got {kernel!r}"
-            )
-    if kernel == "numpy":
-        return None
-    try:
-        from quietsky.sim.kernels import CompiledKernels
-    except ImportError:
-        if kernel == "numba":
-            raise ImportError(
-                "the compiled simulator kernels need numba: pip install 'quietsky[fast]'"
-            ) from None
-        LOG.debug("numba not installed: the simulator runs in numpy")
-        return None
-    return CompiledKernels(net, tas)
+#: the configuration lives in quietsky.sim.config; imported from here too
+__all__ = ["SIM_PRESETS", "SimConfig", "Simulator", "compiled_kernels"]
 
 
 class Simulator:
@@ -452,15 +319,7 @@ class Simulator:
         if not st.done_now.any():
             return
         gone = st.done_now
-        flat = gone.reshape(-1)
-        if self._kernel:
-            kept = self._kernel.drop_pairs(flat, *(getattr(st, name) for name in CAND_FIELDS))
-            for name, v in zip(CAND_FIELDS, kept):
-                setattr(st, name, v)
-        else:
-            keep = ~(flat[st.cand_fi] | flat[st.cand_fj])
-            for name in CAND_FIELDS:
-                setattr(st, name, getattr(st, name)[keep])
+        neighbours.drop_freed(st, gone.reshape(-1), self._kernel)
         e, a = np.nonzero(gone)
         clear_slots(st, e, a)
         self._window = None
@@ -560,15 +419,7 @@ class Simulator:
     def _near_pairs(self, mo: StepMotion):
         """Neighbour pairs, both airborne, that can come within d_los during this step:
         ``(e, i, j, index into the neighbour list)``."""
-        st = self.state
-        acted = st.acted.reshape(-1)  # = mo.act, over all slots
-        near = np.flatnonzero(
-            (st.cand_d2_m2 < self.step_radius_h_m**2)
-            & (np.abs(st.cand_dz_m) < self.step_radius_v_m)
-            & acted[st.cand_fi]
-            & acted[st.cand_fj]
-        )
-        return st.cand_e[near], st.cand_i[near], st.cand_j[near], near
+        return neighbours.near_pairs(self.state, self.step_radius_h_m, self.step_radius_v_m)
 
     def _clean_los(self, mo: StepMotion, near) -> None:
         """Continuous LOS over the substeps for the pairs that can reach d_los."""
@@ -736,64 +587,11 @@ class Simulator:
         M.sample_paper_altitude(self.metrics, present, ground, st.layer[:, :hi])
 
     def _update_neighbours(self, released: tuple[np.ndarray, np.ndarray] | None) -> None:
-        """Age the neighbour list, adding new take-offs; rebuild it when it expires; then record
-        every listed pair's current separation.
-
-        ``released=None`` forces a rebuild (after a reset).
-        """
-        st = self.state
-        st.cand_age += 1
-        hi = self.window()
-        A = st.max_aircraft
-        if hi == 0:
-            st.cand_age = 0
-            st.cand_e = st.cand_i = st.cand_j = np.zeros(0, dtype=np.int64)
-            st.cand_fi = st.cand_fj = st.cand_e
-            st.cand_los = np.zeros(0, dtype=bool)
-        elif released is None or st.cand_age >= self.config.neighbour_list_steps:
-            st.cand_age = 0
-            in_los = np.flatnonzero(st.cand_los)
-            los_keys = (st.cand_e[in_los] * A + st.cand_i[in_los]) * A + st.cand_j[in_los]
-            find = self._kernel.close_pairs if self._kernel else close_pairs
-            st.cand_e, st.cand_i, st.cand_j = find(
-                st.x_m[:, :hi],
-                st.y_m[:, :hi],
-                st.alt_m[:, :hi],
-                st.airborne[:, :hi],
-                self.list_radius_h_m,
-                self.list_radius_v_m,
-            )
-            # a pair in LOS is within d_los, so the rebuilt list holds it: carry its flag
-            keys = (st.cand_e * A + st.cand_i) * A + st.cand_j
-            st.cand_los = np.isin(keys, los_keys) if los_keys.size else np.zeros(keys.size, bool)
-        elif released[0].size:
-            ne, ni, nj = pairs_with(
-                st.x_m[:, :hi],
-                st.y_m[:, :hi],
-                st.alt_m[:, :hi],
-                st.airborne[:, :hi],
-                released[0],
-                released[1],
-                self.list_radius_h_m,
-                self.list_radius_v_m,
-            )
-            st.cand_e = np.concatenate([st.cand_e, ne])
-            st.cand_i = np.concatenate([st.cand_i, ni])
-            st.cand_j = np.concatenate([st.cand_j, nj])
-            st.cand_los = np.concatenate([st.cand_los, np.zeros(ne.size, dtype=bool)])
-        x, y, alt = st.x_m.reshape(-1), st.y_m.reshape(-1), st.alt_m.reshape(-1)
-        if self._kernel:
-            st.cand_fi, st.cand_fj, st.cand_d2_m2, st.cand_dz_m = self._kernel.refresh_pairs(
-                st.cand_e, st.cand_i, st.cand_j, A, x, y, alt
-            )
-            return
-        st.cand_fi = st.cand_e * A + st.cand_i
-        st.cand_fj = st.cand_e * A + st.cand_j
-        fi, fj = st.cand_fi, st.cand_fj
-        dx = x[fi] - x[fj]
-        dy = y[fi] - y[fj]
-        st.cand_d2_m2 = dx * dx + dy * dy
-        st.cand_dz_m = alt[fi] - alt[fj]
+        """:func:`quietsky.sim.neighbours.update` (``released=None`` forces a rebuild)."""
+        neighbours.update(
+            self.state, self.window(), released, self.list_radius_h_m, self.list_radius_v_m,
+            self.config.neighbour_list_steps, self._kernel,
+        )  # fmt: skip
 
     def _end_episodes(self, live: np.ndarray) -> None:
         st = self.state
