@@ -1,4 +1,6 @@
-"""PPO for the shared D2MAV-A policy, CleanRL style: one file that reads top to bottom.
+"""PPO for the shared D2MAV-A policy, CleanRL style: the training loop (this module), which reads
+top to bottom, its configuration (:mod:`quietsky.agent.config`) and its pure losses
+(:mod:`quietsky.agent.losses`).
 
 Implementation details (numbered, as CleanRL documents its PPO):
 
@@ -38,12 +40,11 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from quietsky.agent.checkpoint import (
     CheckpointError,
@@ -54,181 +55,39 @@ from quietsky.agent.checkpoint import (
     set_rng_state,
     tensors_to_arrays,
 )
+from quietsky.agent.config import (
+    PPO_PRESETS,
+    Budget,
+    PPOConfig,
+    TrainConfig,
+    make_train_config,
+)
 from quietsky.agent.device import check_device
-from quietsky.agent.model import D2MAVA, ModelConfig
+from quietsky.agent.losses import gae, ppo_loss
+from quietsky.agent.model import D2MAVA
 from quietsky.agent.threads import auto_threads, macs_per_row
 from quietsky.env.observation import Observation
-from quietsky.env.vector import ENV_PRESETS, EnvConfig, VectorEnv
+from quietsky.env.vector import VectorEnv
 from quietsky.errors import ConfigError
 from quietsky.io import atomic_write_bytes
-from quietsky.limits import MAX_MINUTES
 
-# ---------------------------------------------------------------------------------------------
-# Configuration
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class PPOConfig:
-    hidden: int = 64  # model encoder / attention width
-    trunk: int = 128  # model trunk width
-    num_envs: int = 16
-    rollout_steps: int = 32  # decision steps per env per update
-    learning_rate: float = 5e-4
-    adam_eps: float = 1e-5
-    anneal_lr: bool = False
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    epochs: int = 4
-    minibatch_size: int = 4096  # samples (aircraft transitions) per gradient step
-    clip_coef: float = 0.2
-    vf_coef: float = 0.5
-    value_loss: str = "mse"  # "mse" | "huber" (delta 1)
-    ent_coef: float = 0.01
-    max_grad_norm: float | None = 0.5
-    norm_adv: bool = True
-    eval_every: int = 10  # updates between evaluations
-    eval_episodes: int = 4
-    eval_greedy: bool = True
-    checkpoint_every: int = 5  # updates between last.pt checkpoints
-    num_threads: int = 2  # torch CPU threads of the optimisation (fixed, for determinism)
-
-    def __post_init__(self) -> None:
-        ints = (
-            "hidden",
-            "trunk",
-            "num_envs",
-            "rollout_steps",
-            "epochs",
-            "minibatch_size",
-            "eval_every",
-            "eval_episodes",
-            "checkpoint_every",
-            "num_threads",
-        )
-        for name in ints:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
-        if self.value_loss not in ("mse", "huber"):
-            raise ConfigError(f"value_loss must be 'mse' or 'huber', got {self.value_loss!r}")
-        for name in ("gamma", "gae_lambda"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
-        if not self.learning_rate > 0:
-            raise ConfigError(f"learning_rate must be > 0, got {self.learning_rate!r}")
-
-    @property
-    def model(self) -> ModelConfig:
-        return ModelConfig(hidden=self.hidden, trunk=self.trunk)
-
-
-#: Named presets (data). ``paper``: the reference hyperparameters of spec 7.2 on the 256-unit
-#: model. ``fast``: our default for a 2-core CPU: a 64/128-unit model (16x fewer multiply-adds,
-#: which is what bounds a CPU), 16 envs x 32 steps (~16k samples per update), standard PPO
-#: settings (lr 5e-4, clip 0.2, 4 epochs, advantage normalisation, entropy 0.01, gradient
-#: clipping) and gamma 0.99 so that a climb's benefit, spread over the rest of a ~10-minute
-#: flight, is seen.
-PPO_PRESETS: dict[str, PPOConfig] = {
-    "fast": PPOConfig(),
-    "paper": PPOConfig(
-        hidden=256,
-        trunk=512,
-        num_envs=5,
-        rollout_steps=32,
-        learning_rate=1e-5,
-        adam_eps=1e-7,
-        gamma=0.95,
-        gae_lambda=0.95,
-        epochs=6,
-        minibatch_size=512,
-        clip_coef=0.4,
-        vf_coef=0.01,
-        value_loss="huber",
-        ent_coef=1e-3,
-        max_grad_norm=None,
-        norm_adv=False,
-        eval_every=50,
-        eval_episodes=2,
-        checkpoint_every=25,
-    ),
-}
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    env: EnvConfig = field(default_factory=EnvConfig)
-    ppo: PPOConfig = field(default_factory=PPOConfig)
-    seed: int = 0
-
-    def to_dict(self) -> dict:
-        return {
-            "env": dataclasses.asdict(self.env),
-            "ppo": dataclasses.asdict(self.ppo),
-            "seed": self.seed,
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict) -> TrainConfig:
-        env = dict(d["env"])
-        if env.get("rho_range") is not None:  # JSON has lists
-            env["rho_range"] = tuple(env["rho_range"])
-        return cls(EnvConfig(**env), PPOConfig(**d["ppo"]), int(d["seed"]))
-
-
-def make_train_config(
-    rho: float,
-    preset: str = "fast",
-    seed: int = 0,
-    env_preset: str = "default",
-    threads: int | None = None,
-    **env_overrides,
-) -> TrainConfig:
-    """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``."""
-    if preset not in PPO_PRESETS:
-        raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
-    if env_preset not in ENV_PRESETS:
-        raise ConfigError(
-            f"unknown env preset {env_preset!r}; expected one of {', '.join(ENV_PRESETS)}"
-        )
-    env = ENV_PRESETS[env_preset].with_(rho=rho, **env_overrides)
-    ppo = PPO_PRESETS[preset]
-    if threads is not None:
-        ppo = dataclasses.replace(ppo, num_threads=threads)
-    return TrainConfig(env, ppo, seed)
-
-
-@dataclass(frozen=True)
-class Budget:
-    """When to stop: the first of total updates, total env steps, or training minutes."""
-
-    updates: int | None = None
-    env_steps: int | None = None
-    minutes: float | None = None
-
-    def __post_init__(self) -> None:
-        if self.updates is None and self.env_steps is None and self.minutes is None:
-            raise ConfigError("give a budget: updates, env_steps or minutes")
-        limits = {"updates": 10**9, "env_steps": 10**15, "minutes": MAX_MINUTES}
-        for name, limit in limits.items():
-            v = getattr(self, name)
-            if v is None:
-                continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"budget {name} must be a finite number, got {v!r}")
-            if not 0 < v <= limit:
-                raise ConfigError(f"budget {name} must be in (0, {limit:g}], got {v!r}")
-
-    def spent(self, update: int, env_steps: int, seconds: float) -> bool:
-        return (
-            (self.updates is not None and update >= self.updates)
-            or (self.env_steps is not None and env_steps >= self.env_steps)
-            or (self.minutes is not None and seconds >= 60.0 * self.minutes)
-        )
+#: configuration and losses live in quietsky.agent.config and .losses; imported from here too
+__all__ = [
+    "PPO_PRESETS",
+    "Budget",
+    "PPOConfig",
+    "TrainConfig",
+    "TrainResult",
+    "gae",
+    "improves",
+    "make_train_config",
+    "ppo_loss",
+    "train",
+]
 
 
 # ---------------------------------------------------------------------------------------------
-# Pure pieces: model selection, GAE and the loss
+# Model selection
 # ---------------------------------------------------------------------------------------------
 
 
@@ -241,89 +100,6 @@ def improves(eval_return: float, best_return: float) -> bool:
     checkpoint; keeping the first would freeze an early, high-entropy policy as ``best``.
     """
     return eval_return >= best_return
-
-
-def gae(
-    rewards: np.ndarray,
-    values: np.ndarray,
-    terminated: np.ndarray,
-    truncated: np.ndarray,
-    active: np.ndarray,
-    next_values: np.ndarray,
-    truncation_values: np.ndarray,
-    gamma: float,
-    lam: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Generalised advantage estimation over slots that agents enter and leave.
-
-    All arrays are ``[T, N]`` (steps x slots) except ``next_values [N]``, the value of the
-    observation after the last step. At step t an active slot continues into t + 1 unless it
-    terminated (no bootstrap) or was truncated (bootstrap from ``truncation_values[t]``, the
-    value of its final observation); at the last step it bootstraps from ``next_values``. A
-    continuing slot that is inactive at t + 1 contributes value 0 (the env never does this).
-    Returns ``(advantages, returns)``, zero where inactive.
-    """
-    T, N = rewards.shape
-    adv = np.zeros((T, N))
-    last = np.zeros(N)  # advantage of the slot at t + 1 (none after the last step)
-    for t in range(T - 1, -1, -1):
-        if t == T - 1:
-            v_next, cont = next_values, np.ones(N, dtype=bool)
-        else:
-            v_next, cont = values[t + 1], active[t + 1]
-        done = terminated[t] | truncated[t]
-        boot = np.where(
-            terminated[t], 0.0, np.where(truncated[t], truncation_values[t], v_next * cont)
-        )
-        delta = rewards[t] + gamma * boot - values[t]
-        carry = np.where(done | ~cont, 0.0, last)
-        adv[t] = np.where(active[t], delta + gamma * lam * carry, 0.0)
-        last = adv[t]
-    returns = np.where(active, adv + values, 0.0)
-    return adv, returns
-
-
-def ppo_loss(
-    logits: torch.Tensor,
-    values: torch.Tensor,
-    actions: torch.Tensor,
-    old_logp: torch.Tensor,
-    advantages: torch.Tensor,
-    returns: torch.Tensor,
-    clip_coef: float,
-    vf_coef: float,
-    ent_coef: float,
-    value_loss: str = "mse",
-) -> tuple[torch.Tensor, dict[str, float]]:
-    """PPO loss on a minibatch of B samples (logits [B, 3] with -inf at masked commands).
-
-    ``loss = policy + vf_coef * value - ent_coef * entropy``, every term a per-sample mean:
-    clipped surrogate of the chosen action's ratio, MSE (0.5 (V - R)^2) or Huber (delta 1)
-    value loss, and the full categorical entropy over the valid commands.
-    """
-    logp_all = torch.log_softmax(logits, dim=-1)
-    logp = logp_all.gather(1, actions[:, None]).squeeze(1)
-    log_ratio = logp - old_logp
-    ratio = log_ratio.exp()
-    pg = -torch.minimum(
-        ratio * advantages, ratio.clamp(1.0 - clip_coef, 1.0 + clip_coef) * advantages
-    ).mean()
-    probs = logp_all.exp()
-    entropy = -(probs * torch.where(probs > 0, logp_all, torch.zeros_like(logp_all))).sum(-1).mean()
-    if value_loss == "huber":
-        v = F.huber_loss(values, returns, delta=1.0)
-    else:
-        v = 0.5 * ((values - returns) ** 2).mean()
-    loss = pg + vf_coef * v - ent_coef * entropy
-    with torch.no_grad():
-        stats = {
-            "policy_loss": float(pg),
-            "value_loss": float(v),
-            "entropy": float(entropy),
-            "approx_kl": float(((ratio - 1.0) - log_ratio).mean()),
-            "clip_fraction": float(((ratio - 1.0).abs() > clip_coef).float().mean()),
-        }
-    return loss, stats
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,0 +1,172 @@
+"""Training configuration: PPO hyper-parameters and presets, the run configuration (env, PPO,
+seed, threads) and the training budget."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from quietsky.agent.model import ModelConfig
+from quietsky.env.vector import ENV_PRESETS, EnvConfig
+from quietsky.errors import ConfigError
+from quietsky.limits import MAX_MINUTES
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    hidden: int = 64  # model encoder / attention width
+    trunk: int = 128  # model trunk width
+    num_envs: int = 16
+    rollout_steps: int = 32  # decision steps per env per update
+    learning_rate: float = 5e-4
+    adam_eps: float = 1e-5
+    anneal_lr: bool = False
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    epochs: int = 4
+    minibatch_size: int = 4096  # samples (aircraft transitions) per gradient step
+    clip_coef: float = 0.2
+    vf_coef: float = 0.5
+    value_loss: str = "mse"  # "mse" | "huber" (delta 1)
+    ent_coef: float = 0.01
+    max_grad_norm: float | None = 0.5
+    norm_adv: bool = True
+    eval_every: int = 10  # updates between evaluations
+    eval_episodes: int = 4
+    eval_greedy: bool = True
+    checkpoint_every: int = 5  # updates between last.pt checkpoints
+    num_threads: int = 2  # torch CPU threads of the optimisation (fixed, for determinism)
+
+    def __post_init__(self) -> None:
+        ints = (
+            "hidden",
+            "trunk",
+            "num_envs",
+            "rollout_steps",
+            "epochs",
+            "minibatch_size",
+            "eval_every",
+            "eval_episodes",
+            "checkpoint_every",
+            "num_threads",
+        )
+        for name in ints:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.value_loss not in ("mse", "huber"):
+            raise ConfigError(f"value_loss must be 'mse' or 'huber', got {self.value_loss!r}")
+        for name in ("gamma", "gae_lambda"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if not self.learning_rate > 0:
+            raise ConfigError(f"learning_rate must be > 0, got {self.learning_rate!r}")
+
+    @property
+    def model(self) -> ModelConfig:
+        return ModelConfig(hidden=self.hidden, trunk=self.trunk)
+
+
+#: Named presets (data). ``paper``: the reference hyperparameters of spec 7.2 on the 256-unit
+#: model. ``fast``: our default for a 2-core CPU: a 64/128-unit model (16x fewer multiply-adds,
+#: which is what bounds a CPU), 16 envs x 32 steps (~16k samples per update), standard PPO
+#: settings (lr 5e-4, clip 0.2, 4 epochs, advantage normalisation, entropy 0.01, gradient
+#: clipping) and gamma 0.99 so that a climb's benefit, spread over the rest of a ~10-minute
+#: flight, is seen.
+PPO_PRESETS: dict[str, PPOConfig] = {
+    "fast": PPOConfig(),
+    "paper": PPOConfig(
+        hidden=256,
+        trunk=512,
+        num_envs=5,
+        rollout_steps=32,
+        learning_rate=1e-5,
+        adam_eps=1e-7,
+        gamma=0.95,
+        gae_lambda=0.95,
+        epochs=6,
+        minibatch_size=512,
+        clip_coef=0.4,
+        vf_coef=0.01,
+        value_loss="huber",
+        ent_coef=1e-3,
+        max_grad_norm=None,
+        norm_adv=False,
+        eval_every=50,
+        eval_episodes=2,
+        checkpoint_every=25,
+    ),
+}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    env: EnvConfig = field(default_factory=EnvConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    seed: int = 0
+
+    def to_dict(self) -> dict:
+        return {
+            "env": dataclasses.asdict(self.env),
+            "ppo": dataclasses.asdict(self.ppo),
+            "seed": self.seed,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        env = dict(d["env"])
+        if env.get("rho_range") is not None:  # JSON has lists
+            env["rho_range"] = tuple(env["rho_range"])
+        return cls(EnvConfig(**env), PPOConfig(**d["ppo"]), int(d["seed"]))
+
+
+def make_train_config(
+    rho: float,
+    preset: str = "fast",
+    seed: int = 0,
+    env_preset: str = "default",
+    threads: int | None = None,
+    **env_overrides,
+) -> TrainConfig:
+    """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``."""
+    if preset not in PPO_PRESETS:
+        raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
+    if env_preset not in ENV_PRESETS:
+        raise ConfigError(
+            f"unknown env preset {env_preset!r}; expected one of {', '.join(ENV_PRESETS)}"
+        )
+    env = ENV_PRESETS[env_preset].with_(rho=rho, **env_overrides)
+    ppo = PPO_PRESETS[preset]
+    if threads is not None:
+        ppo = dataclasses.replace(ppo, num_threads=threads)
+    return TrainConfig(env, ppo, seed)
+
+
+@dataclass(frozen=True)
+class Budget:
+    """When to stop: the first of total updates, total env steps, or training minutes."""
+
+    updates: int | None = None
+    env_steps: int | None = None
+    minutes: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.updates is None and self.env_steps is None and self.minutes is None:
+            raise ConfigError("give a budget: updates, env_steps or minutes")
+        limits = {"updates": 10**9, "env_steps": 10**15, "minutes": MAX_MINUTES}
+        for name, limit in limits.items():
+            v = getattr(self, name)
+            if v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"budget {name} must be a finite number, got {v!r}")
+            if not 0 < v <= limit:
+                raise ConfigError(f"budget {name} must be in (0, {limit:g}], got {v!r}")
+
+    def spent(self, update: int, env_steps: int, seconds: float) -> bool:
+        return (
+            (self.updates is not None and update >= self.updates)
+            or (self.env_steps is not None and env_steps >= self.env_steps)
+            or (self.minutes is not None and seconds >= 60.0 * self.minutes)
+        )

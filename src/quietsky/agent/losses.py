@@ -1,0 +1,92 @@
+"""The pure pieces of PPO: generalised advantage estimation with separate terminated and
+truncated flags (:func:`gae`), and the clipped surrogate, value and entropy losses
+(:func:`ppo_loss`)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+
+def gae(
+    rewards: np.ndarray,
+    values: np.ndarray,
+    terminated: np.ndarray,
+    truncated: np.ndarray,
+    active: np.ndarray,
+    next_values: np.ndarray,
+    truncation_values: np.ndarray,
+    gamma: float,
+    lam: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimation over slots that agents enter and leave.
+
+    All arrays are ``[T, N]`` (steps x slots) except ``next_values [N]``, the value of the
+    observation after the last step. At step t an active slot continues into t + 1 unless it
+    terminated (no bootstrap) or was truncated (bootstrap from ``truncation_values[t]``, the
+    value of its final observation); at the last step it bootstraps from ``next_values``. A
+    continuing slot that is inactive at t + 1 contributes value 0 (the env never does this).
+    Returns ``(advantages, returns)``, zero where inactive.
+    """
+    T, N = rewards.shape
+    adv = np.zeros((T, N))
+    last = np.zeros(N)  # advantage of the slot at t + 1 (none after the last step)
+    for t in range(T - 1, -1, -1):
+        if t == T - 1:
+            v_next, cont = next_values, np.ones(N, dtype=bool)
+        else:
+            v_next, cont = values[t + 1], active[t + 1]
+        done = terminated[t] | truncated[t]
+        boot = np.where(
+            terminated[t], 0.0, np.where(truncated[t], truncation_values[t], v_next * cont)
+        )
+        delta = rewards[t] + gamma * boot - values[t]
+        carry = np.where(done | ~cont, 0.0, last)
+        adv[t] = np.where(active[t], delta + gamma * lam * carry, 0.0)
+        last = adv[t]
+    returns = np.where(active, adv + values, 0.0)
+    return adv, returns
+
+
+def ppo_loss(
+    logits: torch.Tensor,
+    values: torch.Tensor,
+    actions: torch.Tensor,
+    old_logp: torch.Tensor,
+    advantages: torch.Tensor,
+    returns: torch.Tensor,
+    clip_coef: float,
+    vf_coef: float,
+    ent_coef: float,
+    value_loss: str = "mse",
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """PPO loss on a minibatch of B samples (logits [B, 3] with -inf at masked commands).
+
+    ``loss = policy + vf_coef * value - ent_coef * entropy``, every term a per-sample mean:
+    clipped surrogate of the chosen action's ratio, MSE (0.5 (V - R)^2) or Huber (delta 1)
+    value loss, and the full categorical entropy over the valid commands.
+    """
+    logp_all = torch.log_softmax(logits, dim=-1)
+    logp = logp_all.gather(1, actions[:, None]).squeeze(1)
+    log_ratio = logp - old_logp
+    ratio = log_ratio.exp()
+    pg = -torch.minimum(
+        ratio * advantages, ratio.clamp(1.0 - clip_coef, 1.0 + clip_coef) * advantages
+    ).mean()
+    probs = logp_all.exp()
+    entropy = -(probs * torch.where(probs > 0, logp_all, torch.zeros_like(logp_all))).sum(-1).mean()
+    if value_loss == "huber":
+        v = F.huber_loss(values, returns, delta=1.0)
+    else:
+        v = 0.5 * ((values - returns) ** 2).mean()
+    loss = pg + vf_coef * v - ent_coef * entropy
+    with torch.no_grad():
+        stats = {
+            "policy_loss": float(pg),
+            "value_loss": float(v),
+            "entropy": float(entropy),
+            "approx_kl": float(((ratio - 1.0) - log_ratio).mean()),
+            "clip_fraction": float(((ratio - 1.0).abs() > clip_coef).float().mean()),
+        }
+    return loss, stats
