@@ -28,6 +28,13 @@ def check_obs(obs, K):
     assert not obs.action_mask[~obs.active][:, [0, 2]].any()
 
 
+def test_the_shipped_checker_passes_on_whole_episodes():
+    from quietsky.testing import check_vector_env
+
+    res = check_vector_env(lambda: make(ENV_ID, num_envs=2, rho=0.3), steps=1400)
+    assert res.episodes >= 2
+
+
 def test_checker_full_episodes_with_random_actions():
     env = make(ENV_ID, num_envs=2, rho=0.3)
     obs, _ = env.reset(seed=0)
