@@ -14,10 +14,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from quietsky.bench import machine
 from quietsky.dcb import delay_metrics, node_passages, ration_by_schedule
 from quietsky.experiments.scaling import benchmark_networks
 from quietsky.network import build_network
+from quietsky.provenance import machine
 from quietsky.scenario import load_scenario
 
 

@@ -16,11 +16,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from quietsky.bench import machine
 from quietsky.experiments.scaling import benchmark_networks
 from quietsky.network import build_network
 from quietsky.planning.problem import build_problem
 from quietsky.planning.solve import solve_greedy, solve_milp
+from quietsky.provenance import machine
 from quietsky.scenario import load_scenario
 
 

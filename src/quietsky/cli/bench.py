@@ -9,7 +9,8 @@ from quietsky.cli.args import CliError
 
 
 def cmd_bench(args) -> int:
-    from quietsky.bench import bench, machine
+    from quietsky.bench import bench
+    from quietsky.provenance import machine
 
     envs = args.envs
     kinds = ("sim", "env") if args.bench_command == "env" else ("sim",)
@@ -43,8 +44,9 @@ def cmd_bench(args) -> int:
 
 
 def _bench_vs_bluesky(args, envs, substeps) -> int:
-    from quietsky.bench import bench, machine
+    from quietsky.bench import bench
     from quietsky.bluesky.session import require_bluesky
+    from quietsky.provenance import machine
 
     require_bluesky()
     print(
@@ -69,8 +71,9 @@ def _bench_vs_bluesky(args, envs, substeps) -> int:
 
 
 def cmd_bench_eval(args) -> int:
-    from quietsky.bench import EVAL_PRESETS, bench_eval, machine
+    from quietsky.bench import EVAL_PRESETS, bench_eval
     from quietsky.cli.args import CliError
+    from quietsky.provenance import machine
 
     presets = tuple(x.strip() for x in args.presets.split(",") if x.strip())
     bad = [p for p in presets if p not in EVAL_PRESETS]
@@ -102,9 +105,9 @@ def cmd_bench_eval(args) -> int:
 
 
 def cmd_bench_noise(args) -> int:
-    from quietsky.bench import machine
     from quietsky.network import build_network
     from quietsky.policies import make_policy
+    from quietsky.provenance import machine
     from quietsky.scenario import load_scenario
     from quietsky.viz.noise_map import compute_grid
     from quietsky.viz.trajectory import record_episode
@@ -129,7 +132,7 @@ def cmd_bench_train(args) -> int:
     import tempfile
 
     from quietsky.agent.ppo import PPO_PRESETS, Budget, make_train_config, train
-    from quietsky.bench import machine
+    from quietsky.provenance import machine
 
     print(
         f"quietsky {__version__} · training throughput · {args.scenario} · rho 0.5 · "
@@ -155,8 +158,9 @@ def cmd_bench_train(args) -> int:
 
 
 def cmd_bench_soak(args) -> int:
-    from quietsky.bench import bench_soak, growth_kb_per_episode, machine
+    from quietsky.bench import bench_soak, growth_kb_per_episode
     from quietsky.experiments.resolve import learned_policy_path
+    from quietsky.provenance import machine
     from quietsky.scenario import load_scenario
 
     load_scenario(args.scenario)  # bad arguments fail before the first phase, not after it
@@ -191,7 +195,7 @@ def cmd_bench_soak(args) -> int:
 
 
 def cmd_bench_scale(args) -> int:
-    from quietsky.bench import bench_scale, machine
+    from quietsky.bench import bench_scale
     from quietsky.cli.args import out_dir
     from quietsky.experiments.scaling import (
         SCALE_LEVELS,
@@ -201,6 +205,7 @@ def cmd_bench_scale(args) -> int:
         scale_markdown,
     )
     from quietsky.io import atomic_write_json, atomic_write_text
+    from quietsky.provenance import machine
 
     out = out_dir(args.out) if args.out else None
     levels = args.levels or SCALE_LEVELS

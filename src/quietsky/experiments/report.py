@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from quietsky import __version__
-from quietsky.bench import machine
 from quietsky.experiments.figures import plot_all
 from quietsky.experiments.stats import summarize
 from quietsky.experiments.sweep import SweepConfig, SweepError, SweepResults, run_sweep
 from quietsky.io import atomic_write_text
 from quietsky.lock import DirLock
+from quietsky.provenance import machine
 
 QUICK = SweepConfig(rhos=(0.0, 0.5, 1.0), seeds=1, train_updates=60, eval_episodes=20)
 FULL = SweepConfig(

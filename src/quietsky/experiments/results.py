@@ -8,20 +8,15 @@
 
 from __future__ import annotations
 
-import dataclasses
-import platform
-import subprocess
-import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
-import quietsky
 from quietsky.experiments.simulate import EpisodeRecord
 from quietsky.experiments.stats import summarize
 from quietsky.io import atomic_write_csv, atomic_write_json
+from quietsky.provenance import git_revision, manifest
+
+__all__ = ["ZONE_FIELDS", "git_revision", "manifest", "summary_of", "write_run"]
 
 ZONE_FIELDS = (
     "ambient_db",
@@ -38,47 +33,6 @@ ZONE_FIELDS = (
 def summary_of(records: Sequence[EpisodeRecord]) -> dict:
     keys = [k for k, v in records[0].scalars.items() if not isinstance(v, str)]
     return {k: summarize(float(r.scalars[k]) for r in records) for k in keys}
-
-
-def git_revision() -> str | None:
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    if out.returncode != 0:
-        return None
-    return out.stdout.strip() or None
-
-
-def manifest(scenario, config: dict) -> dict:
-    return {
-        "quietsky_version": quietsky.__version__,
-        "git_revision": git_revision(),
-        "command": sys.argv,
-        "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "platform": platform.platform(),
-        "scenario": {
-            "name": scenario.name,
-            "source": scenario.source,
-            "sha256": scenario.content_hash(),
-        },
-        "config": _plain(config),
-    }
-
-
-def _plain(obj):
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {k: _plain(v) for k, v in dataclasses.asdict(obj).items()}
-    if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    return obj
 
 
 def write_run(
