@@ -145,6 +145,128 @@ def model_payload(model: D2MAVA, cfg: TrainConfig) -> dict:
 
 
 @dataclass
+class Progress:
+    """Where a run stands (saved in ``last.pt`` as ``progress``, a dict of these fields)."""
+
+    update: int = 0
+    env_steps: int = 0
+    transitions: int = 0
+    seconds: float = 0.0
+    best_eval_return: float = -math.inf
+    best_update: int = -1
+    episodes: int = 0
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Progress:
+        return cls(**{f.name: d[f.name] for f in dataclasses.fields(cls) if f.name in d})
+
+
+@dataclass
+class Rollout:
+    """``T`` decision steps of every env: dense ``[T, E * A]`` arrays for rewards, values and
+    flags, the model inputs and sampled actions of the active slots only (in step order)."""
+
+    reward: np.ndarray  # [T, E*A]
+    value: np.ndarray  # [T, E*A] value estimate of each active slot
+    trunc_value: np.ndarray  # [T, E*A] value of the kept final observation (truncations)
+    active: np.ndarray  # [T, E*A] bool
+    term: np.ndarray  # [T, E*A] bool
+    trunc: np.ndarray  # [T, E*A] bool
+    stored: dict[str, list]  # own, intr, imask, amask, action, logp: a tensor per step
+    next_values: np.ndarray  # [E*A] value of the observation after the last step
+    finished: list[dict]  # episodes that ended during the rollout
+    seconds: float
+
+
+def collect_rollout(env, model, obs, generator, cfg: TrainConfig, dev) -> tuple[Rollout, object]:
+    """Run ``rollout_steps`` steps of ``env`` from ``obs`` with the sampled policy; returns the
+    rollout and the observation it ends on."""
+    ppo = cfg.ppo
+    t0 = time.perf_counter()
+    E, A = env.num_envs, env.max_aircraft
+    T = ppo.rollout_steps
+    dense = {k: np.zeros((T, E * A)) for k in ("reward", "value", "trunc_value")}
+    flags = {k: np.zeros((T, E * A), dtype=bool) for k in ("active", "term", "trunc")}
+    stored: dict[str, list] = {k: [] for k in ("own", "intr", "imask", "amask", "action", "logp")}
+    finished = []
+    model.eval()
+    row_macs = macs_per_row(ppo.hidden, ppo.trunk, cfg.env.num_intruders)
+    for t in range(T):
+        idx = np.flatnonzero(obs.active.reshape(-1))
+        inputs = observation_tensors(obs, idx, dev)
+        if dev.type == "cpu":  # small passes single-threaded (auto rule)
+            torch.set_num_threads(auto_threads(idx.size, row_macs, ppo.num_threads))
+        with torch.no_grad():
+            logits, value = model(*inputs)
+            action = sample_actions(logits, generator)
+            logp = torch.log_softmax(logits, -1).gather(1, action[:, None]).squeeze(1)
+        actions = np.ones(E * A, dtype=np.int64)
+        actions[idx] = action.cpu().numpy()
+        obs, reward, term, trunc, info = env.step(actions.reshape(E, A))
+        flags["active"][t, idx] = True
+        dense["value"][t, idx] = value.cpu().numpy()
+        dense["reward"][t] = reward.reshape(-1)
+        flags["term"][t] = term.reshape(-1)
+        flags["trunc"][t] = trunc.reshape(-1)
+        if trunc.any():  # bootstrap from the kept final observation
+            tidx = np.flatnonzero(trunc.reshape(-1))
+            with torch.no_grad():
+                _, tv = model(*observation_tensors(info["final_observation"], tidx, dev))
+            dense["trunc_value"][t, tidx] = tv.cpu().numpy()
+        for name, x in zip(("own", "intr", "imask", "amask"), inputs):
+            stored[name].append(x)
+        stored["action"].append(action)
+        stored["logp"].append(logp)
+        finished += info["episodes"]
+    idx = np.flatnonzero(obs.active.reshape(-1))
+    next_values = np.zeros(E * A)
+    with torch.no_grad():
+        next_values[idx] = model(*observation_tensors(obs, idx, dev))[1].cpu().numpy()
+    rollout = Rollout(
+        dense["reward"], dense["value"], dense["trunc_value"], flags["active"], flags["term"],
+        flags["trunc"], stored, next_values, finished, time.perf_counter() - t0,
+    )  # fmt: skip
+    return rollout, obs
+
+
+def optimise(model, optimizer, batch: dict, rng, ppo: PPOConfig, dev) -> tuple[dict, float]:
+    """``epochs`` passes of shuffled minibatches over ``batch`` (the rollout's active samples
+    with their advantages ``adv`` and returns ``ret``); returns the mean loss statistics and
+    the seconds it took."""
+    t1 = time.perf_counter()
+    torch.set_num_threads(ppo.num_threads)
+    model.train()
+    b = batch
+    n = int(b["adv"].shape[0])
+    stats_sum: dict[str, float] = {}
+    n_mb = 0
+    for _ in range(ppo.epochs):
+        perm = torch.as_tensor(rng.permutation(n), device=dev)
+        for start in range(0, n, ppo.minibatch_size):
+            mb = perm[start : start + ppo.minibatch_size]
+            logits, values = model(b["own"][mb], b["intr"][mb], b["imask"][mb], b["amask"][mb])
+            a_mb = b["adv"][mb]
+            if ppo.norm_adv and mb.numel() > 1:
+                a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
+            loss, st = ppo_loss(
+                logits, values, b["action"][mb], b["logp"][mb], a_mb, b["ret"][mb],
+                ppo.clip_coef, ppo.vf_coef, ppo.ent_coef, ppo.value_loss,
+            )  # fmt: skip
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            if ppo.max_grad_norm is not None:
+                torch.nn.utils.clip_grad_norm_(model.parameters(), ppo.max_grad_norm)
+            optimizer.step()
+            for k, v in st.items():
+                stats_sum[k] = stats_sum.get(k, 0.0) + v
+            n_mb += 1
+    return {k: v / max(n_mb, 1) for k, v in stats_sum.items()}, time.perf_counter() - t1
+
+
+@dataclass
 class TrainResult:
     out_dir: Path
     updates: int
@@ -195,21 +317,13 @@ def train(
 
     # -- setup (fresh or from last.pt) --------------------------------------------------------
     env = VectorEnv(cfg.env, ppo.num_envs)
-    E, A = env.num_envs, env.max_aircraft
+    E = env.num_envs
     scenario_sha = env.net.scenario.content_hash()
     model = new_model(cfg, dev)
     optimizer = torch.optim.Adam(model.parameters(), lr=ppo.learning_rate, eps=ppo.adam_eps)
     generator = torch.Generator(device=dev).manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    prog = {
-        "update": 0,
-        "env_steps": 0,
-        "transitions": 0,
-        "seconds": 0.0,
-        "best_eval_return": -math.inf,
-        "best_update": -1,
-        "episodes": 0,
-    }
+    prog = Progress()
     history: list[dict] = []
     evals: list[dict] = []
     last_path = out / "last.pt"
@@ -221,7 +335,7 @@ def train(
         set_rng_state(rng, ck["rng"]["numpy"])
         generator.set_state(ck["rng"]["generator"])
         torch.set_rng_state(ck["rng"]["torch"])
-        prog = dict(ck["progress"])
+        prog = Progress.from_dict(ck["progress"])
         history, evals = list(ck["history"]), list(ck["evals"])
         try:
             obs = env.set_state(tensors_to_arrays(ck["env_state"]))
@@ -232,135 +346,54 @@ def train(
             ) from None
     else:
         obs, _ = env.reset(seed=cfg.seed)
-    t_start = time.perf_counter() - prog["seconds"]
+    t_start = time.perf_counter() - prog.seconds
 
-    first = prog["update"] == 0
-    while first or not budget.spent(
-        prog["update"], prog["env_steps"], time.perf_counter() - t_start
-    ):
+    first = prog.update == 0
+    while first or not budget.spent(prog.update, prog.env_steps, time.perf_counter() - t_start):
         first = False
         if ppo.anneal_lr and budget.updates:
-            frac = 1.0 - prog["update"] / budget.updates
+            frac = 1.0 - prog.update / budget.updates
             optimizer.param_groups[0]["lr"] = frac * ppo.learning_rate
 
         # -- 1. rollout: T steps of every env ---------------------------------------------------
-        t0 = time.perf_counter()
+        ro, obs = collect_rollout(env, model, obs, generator, cfg, dev)
         T = ppo.rollout_steps
-        dense = {k: np.zeros((T, E * A)) for k in ("reward", "value", "trunc_value")}
-        flags = {k: np.zeros((T, E * A), dtype=bool) for k in ("active", "term", "trunc")}
-        stored: dict[str, list] = {
-            k: [] for k in ("own", "intr", "imask", "amask", "action", "logp")
-        }
-        finished = []
-        model.eval()
-        row_macs = macs_per_row(ppo.hidden, ppo.trunk, cfg.env.num_intruders)
-        for t in range(T):
-            idx = np.flatnonzero(obs.active.reshape(-1))
-            inputs = observation_tensors(obs, idx, dev)
-            if dev.type == "cpu":  # small passes single-threaded (auto rule)
-                torch.set_num_threads(auto_threads(idx.size, row_macs, ppo.num_threads))
-            with torch.no_grad():
-                logits, value = model(*inputs)
-                action = sample_actions(logits, generator)
-                logp = torch.log_softmax(logits, -1).gather(1, action[:, None]).squeeze(1)
-            actions = np.ones(E * A, dtype=np.int64)
-            actions[idx] = action.cpu().numpy()
-            obs, reward, term, trunc, info = env.step(actions.reshape(E, A))
-            flags["active"][t, idx] = True
-            dense["value"][t, idx] = value.cpu().numpy()
-            dense["reward"][t] = reward.reshape(-1)
-            flags["term"][t] = term.reshape(-1)
-            flags["trunc"][t] = trunc.reshape(-1)
-            if trunc.any():  # bootstrap from the kept final observation
-                tidx = np.flatnonzero(trunc.reshape(-1))
-                with torch.no_grad():
-                    _, tv = model(*observation_tensors(info["final_observation"], tidx, dev))
-                dense["trunc_value"][t, tidx] = tv.cpu().numpy()
-            for name, x in zip(("own", "intr", "imask", "amask"), inputs):
-                stored[name].append(x)
-            stored["action"].append(action)
-            stored["logp"].append(logp)
-            finished += info["episodes"]
-        idx = np.flatnonzero(obs.active.reshape(-1))
-        next_values = np.zeros(E * A)
-        with torch.no_grad():
-            next_values[idx] = model(*observation_tensors(obs, idx, dev))[1].cpu().numpy()
-        rollout_s = time.perf_counter() - t0
+        finished, rollout_s = ro.finished, ro.seconds
 
         # -- 2. advantages ----------------------------------------------------------------------
         adv, ret = gae(
-            dense["reward"],
-            dense["value"],
-            flags["term"],
-            flags["trunc"],
-            flags["active"],
-            next_values,
-            dense["trunc_value"],
-            ppo.gamma,
-            ppo.gae_lambda,
-        )
-        act_mask = flags["active"]
-        b = {k: torch.cat(v) for k, v in stored.items()}
+            ro.reward, ro.value, ro.term, ro.trunc, ro.active, ro.next_values, ro.trunc_value,
+            ppo.gamma, ppo.gae_lambda,
+        )  # fmt: skip
+        act_mask = ro.active
+        b = {k: torch.cat(v) for k, v in ro.stored.items()}
         b["adv"] = torch.as_tensor(adv[act_mask], dtype=torch.float32, device=dev)
         b["ret"] = torch.as_tensor(ret[act_mask], dtype=torch.float32, device=dev)
         n = int(b["adv"].shape[0])
 
         # -- 3. optimise: epochs x shuffled minibatches ------------------------------------------
-        t1 = time.perf_counter()
-        torch.set_num_threads(ppo.num_threads)
-        model.train()
-        stats_sum: dict[str, float] = {}
-        n_mb = 0
-        for _ in range(ppo.epochs):
-            perm = torch.as_tensor(rng.permutation(n), device=dev)
-            for start in range(0, n, ppo.minibatch_size):
-                mb = perm[start : start + ppo.minibatch_size]
-                logits, values = model(b["own"][mb], b["intr"][mb], b["imask"][mb], b["amask"][mb])
-                a_mb = b["adv"][mb]
-                if ppo.norm_adv and mb.numel() > 1:
-                    a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
-                loss, st = ppo_loss(
-                    logits,
-                    values,
-                    b["action"][mb],
-                    b["logp"][mb],
-                    a_mb,
-                    b["ret"][mb],
-                    ppo.clip_coef,
-                    ppo.vf_coef,
-                    ppo.ent_coef,
-                    ppo.value_loss,
-                )
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                if ppo.max_grad_norm is not None:
-                    torch.nn.utils.clip_grad_norm_(model.parameters(), ppo.max_grad_norm)
-                optimizer.step()
-                for k, v in st.items():
-                    stats_sum[k] = stats_sum.get(k, 0.0) + v
-                n_mb += 1
-        update_s = time.perf_counter() - t1
+        stats, update_s = optimise(model, optimizer, b, rng, ppo, dev)
 
         # -- 4. bookkeeping, logging, evaluation, checkpoints ------------------------------------
-        prog["update"] += 1
-        prog["env_steps"] += T * E
-        prog["transitions"] += n
-        prog["episodes"] += len(finished)
-        prog["seconds"] = time.perf_counter() - t_start
-        v_all = dense["value"][act_mask]
+        prog.update += 1
+        prog.env_steps += T * E
+        prog.transitions += n
+        prog.episodes += len(finished)
+        prog.seconds = time.perf_counter() - t_start
+        v_all = ro.value[act_mask]
         row = {
-            "update": prog["update"],
-            "env_steps": prog["env_steps"],
-            "transitions": prog["transitions"],
-            "seconds": round(prog["seconds"], 3),
+            "update": prog.update,
+            "env_steps": prog.env_steps,
+            "transitions": prog.transitions,
+            "seconds": round(prog.seconds, 3),
             "transitions_per_s": n / max(rollout_s + update_s, 1e-9),
             "rollout_s": rollout_s,
             "update_s": update_s,
-            "mean_reward": float(dense["reward"][act_mask].mean()) if n else 0.0,
+            "mean_reward": float(ro.reward[act_mask].mean()) if n else 0.0,
             "explained_variance": _explained_variance(v_all, ret[act_mask]),
             "learning_rate": optimizer.param_groups[0]["lr"],
-            "episodes": prog["episodes"],
-            **{k: v / max(n_mb, 1) for k, v in stats_sum.items()},
+            "episodes": prog.episodes,
+            **stats,
         }
         if finished:
             last_ep = finished[-1]["scalars"]
@@ -368,30 +401,30 @@ def train(
             row["train_clean_top_layer_fraction"] = last_ep["clean_top_layer_fraction"]
         history.append(row)
         if logger is not None:
-            logger.log(row, prog["env_steps"])
-        is_last = budget.spent(prog["update"], prog["env_steps"], prog["seconds"])
-        if evaluate is not None and (prog["update"] % ppo.eval_every == 0 or is_last):
+            logger.log(row, prog.env_steps)
+        is_last = budget.spent(prog.update, prog.env_steps, prog.seconds)
+        if evaluate is not None and (prog.update % ppo.eval_every == 0 or is_last):
             ev = {
-                "update": prog["update"],
-                "env_steps": prog["env_steps"],
-                **evaluate(model, cfg, prog["update"]),
+                "update": prog.update,
+                "env_steps": prog.env_steps,
+                **evaluate(model, cfg, prog.update),
             }
             evals.append(ev)
             if logger is not None:
                 logger.log(
                     {
-                        "update": prog["update"],
+                        "update": prog.update,
                         **{
                             f"eval/{k}": v
                             for k, v in ev.items()
                             if k not in ("update", "env_steps")
                         },
                     },
-                    prog["env_steps"],
+                    prog.env_steps,
                 )
-            if improves(ev["return_per_aircraft"], prog["best_eval_return"]):
-                prog["best_eval_return"] = ev["return_per_aircraft"]
-                prog["best_update"] = prog["update"]
+            if improves(ev["return_per_aircraft"], prog.best_eval_return):
+                prog.best_eval_return = ev["return_per_aircraft"]
+                prog.best_update = prog.update
                 save_checkpoint(
                     out / "best.pt",
                     {
@@ -399,15 +432,15 @@ def train(
                         **model_payload(model, cfg),
                         "scenario_sha256": scenario_sha,
                         "eval": ev,
-                        "progress": dict(prog),
+                        "progress": prog.to_dict(),
                     },
                 )
             row["eval"] = ev
-        if snapshot_every and prog["update"] % snapshot_every == 0:
-            _snapshot(out, prog["update"])
+        if snapshot_every and prog.update % snapshot_every == 0:
+            _snapshot(out, prog.update)
         if on_update is not None:
             on_update(row)
-        if prog["update"] % ppo.checkpoint_every == 0 or is_last:
+        if prog.update % ppo.checkpoint_every == 0 or is_last:
             save_checkpoint(
                 last_path,
                 {
@@ -420,7 +453,7 @@ def train(
                         "generator": generator.get_state(),
                         "torch": torch.get_rng_state(),
                     },
-                    "progress": dict(prog),
+                    "progress": prog.to_dict(),
                     "history": [{k: v for k, v in r.items() if k != "eval"} for r in history],
                     "evals": evals,
                     "env_state": arrays_to_tensors(env.get_state()),
@@ -428,12 +461,12 @@ def train(
             )
     return TrainResult(
         out,
-        prog["update"],
-        prog["env_steps"],
-        prog["transitions"],
-        prog["seconds"],
-        prog["best_eval_return"],
-        prog["best_update"],
+        prog.update,
+        prog.env_steps,
+        prog.transitions,
+        prog.seconds,
+        prog.best_eval_return,
+        prog.best_update,
         history,
         evals,
     )
