@@ -19,6 +19,10 @@ given the same actions it produces the same trajectories, bit for bit.
 
 ``SimConfig.paper()`` is the reference timing: one 4 s substep per step, so the clean metrics too
 are sampled every 4 s.
+
+The numpy code of this module (and of :mod:`~quietsky.sim.motion`, :mod:`quietsky.metrics`,
+:mod:`~quietsky.sim.neighbours`) is the reference; with numba installed the hot stages run
+compiled (:mod:`quietsky.sim.kernels`, ``SimConfig.kernel``) with the same results, bit for bit.
 """
 
 from __future__ import annotations
