@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from quietsky.atmosphere import isa_density_kgm3
 from quietsky.energy import (
     J_PER_KWH,
     POWER_PRESETS,
@@ -14,7 +15,6 @@ from quietsky.energy import (
     level_power_w,
     shaft_power_w,
 )
-from quietsky.sim.atmosphere import isa_density_kgm3
 from quietsky.units import FT_TO_M, KT_TO_MPS
 
 P = POWER_PRESETS["nasa-quad-6pax-electric"]

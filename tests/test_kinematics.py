@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from quietsky.sim.atmosphere import TasTable, cas_to_tas_mps
+from quietsky.atmosphere import TasTable, cas_to_tas_mps
 from quietsky.sim.kinematics import ground_speed_profile, vertical_profile
 from quietsky.units import FT_TO_M, KT_TO_MPS, M_TO_FT
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from quietsky.sim.atmosphere import cas_to_tas_mps
+from quietsky.atmosphere import cas_to_tas_mps
 from quietsky.sim.core import SimConfig, Simulator
 from quietsky.units import FT_TO_M, KT_TO_MPS
 from tests.builders import build, run, straight

@@ -21,7 +21,7 @@ vehicles for technology development", AIAA Aviation 2018, whose six-passenger qu
   the energy unless ``regeneration``: then the descent power is ``P_level - W |V_c|``, which may
   be negative, i.e. energy recovered);
 * electrical power ``P / eta`` (``P * eta`` when regenerating), energy its integral over time;
-* ISA density (:func:`quietsky.sim.atmosphere.isa_density_kgm3`).
+* ISA density (:func:`quietsky.atmosphere.isa_density_kgm3`).
 
 The climb increment ``W V_c`` integrated over a level change is ``m g dh`` whatever the climb rate,
 so a 500 ft climb of the 2,939 kg preset costs ``m g dh / eta`` = 1.36 kWh of electrical energy on
@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quietsky.sim.atmosphere import isa_density_kgm3
+from quietsky.atmosphere import isa_density_kgm3
 from quietsky.units import FT_TO_M, ISA_G0_MPS2
 
 LBF_TO_N = 4.4482216152605  # exact, pound-force

@@ -32,16 +32,36 @@ from __future__ import annotations
 import numpy as np
 
 from quietsky.errors import QuietskyError
-from quietsky.scenario import NPDCurve
+from quietsky.npd import (
+    BUILTIN_NPD,
+    NPD_CONDITIONS,
+    NPD_MODES,
+    NPD_POSITIONS,
+    NPD_VALID_RANGE_FT,
+    NPDCurve,
+)
 
-NPD_VALID_RANGE_FT = (200.0, 20_000.0)
-NPD_MODES = ("L", "D", "A")
-NPD_POSITIONS = ("centreline", "side")
-NPD_CONDITIONS = tuple(f"{m}-{p}" for m in NPD_MODES for p in NPD_POSITIONS)
-
-BUILTIN_NPD: dict[str, NPDCurve] = {
-    "L-centreline": NPDCurve("L-centreline", 88.09, 3.21, -2.62),
-}
+__all__ = [
+    "BUILTIN_NPD",
+    "NPD_CONDITIONS",
+    "NPD_MODES",
+    "NPD_POSITIONS",
+    "NPD_VALID_RANGE_FT",
+    "TEN_LOG10_HOUR",
+    "NPDCurve",
+    "NPDUnavailableError",
+    "closest_approach",
+    "energy",
+    "energy_sum_increase_db",
+    "event_levels_db",
+    "flight_segments",
+    "hourly_leq_db",
+    "level_db",
+    "npd_curve",
+    "sel_db",
+    "sel_raw_db",
+    "simplify_path",
+]
 
 TEN_LOG10_HOUR = 10.0 * np.log10(3600.0)  # 35.563 dB: sum of SELs -> one-hour Leq
 

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from quietsky.atmosphere import cas_to_tas_mps
 from quietsky.bluesky.session import BlueSkyError, representable, session
-from quietsky.sim.atmosphere import cas_to_tas_mps
 from quietsky.sim.core import SimConfig, Simulator
 from quietsky.sim.lateral import turn_radius_m
 from quietsky.sim.motion import StepMotion

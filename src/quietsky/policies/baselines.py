@@ -181,9 +181,9 @@ class ClimbIfWorthIt:
     needs_intruders = False
 
     def __init__(self, net, rho: float = 0.3, energy_weight: float = 0.1) -> None:
+        from quietsky.atmosphere import cas_to_tas_mps
         from quietsky.env.reward import STEP_S, check_energy_weights, noise_term
         from quietsky.noise import npd_curve
-        from quietsky.sim.atmosphere import cas_to_tas_mps
         from quietsky.units import KT_TO_MPS
 
         check_energy_weights(rho, energy_weight, "power")

@@ -11,6 +11,8 @@ import hashlib
 import json
 from dataclasses import asdict, dataclass, field
 
+from quietsky.npd import NPDCurve
+
 
 @dataclass(frozen=True)
 class Vertiport:
@@ -80,16 +82,6 @@ class ScheduleRule:
     spacing_s: float | None = None
     start_s: float | None = None
     id_prefix: str = "P"
-
-
-@dataclass(frozen=True)
-class NPDCurve:
-    """SEL(d) = a + b*log10(d_ft) + c*log10(d_ft)^2, dB(A), for one operating condition."""
-
-    condition: str
-    a: float
-    b: float
-    c: float
 
 
 #: Keys added after the 0.2 scenario format, left out of :meth:`Scenario.content_hash` while they

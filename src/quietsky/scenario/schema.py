@@ -29,6 +29,7 @@ from quietsky.limits import (
     MIN_LAYER_SPACING_M,
     MIN_LINK_LENGTH_M,
 )
+from quietsky.npd import BUILTIN_NPD, NPD_CONDITIONS
 from quietsky.scenario import loader as L
 from quietsky.scenario.semantic import PLAUSIBLE_AMBIENT_DB
 
@@ -212,7 +213,6 @@ def _check_keywords(check) -> dict[str, Any]:
 
 def _npd_conditions() -> list[str]:
     """The NPD condition names the loader accepts (built-in ones first)."""
-    from quietsky.noise import BUILTIN_NPD, NPD_CONDITIONS  # noise imports quietsky.scenario
 
     return list(dict.fromkeys((*BUILTIN_NPD, *NPD_CONDITIONS)))
 

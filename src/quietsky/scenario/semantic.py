@@ -47,6 +47,7 @@ from quietsky.limits import (
     MIN_LAYER_SPACING_M,
     MIN_LINK_LENGTH_M,
 )
+from quietsky.npd import BUILTIN_NPD, NPD_CONDITIONS
 from quietsky.units import EARTH_RADIUS_M, FT_TO_M
 
 if TYPE_CHECKING:  # the loader imports this module
@@ -347,7 +348,6 @@ def _check_routes(r: _Reader, rrows: Rows, routes: Sequence[Route]) -> None:
 
 
 def _check_npd(r: _Reader, nrows: Rows) -> None:
-    from quietsky.noise import BUILTIN_NPD, NPD_CONDITIONS  # noise imports quietsky.scenario
 
     known = tuple(dict.fromkeys((*BUILTIN_NPD, *NPD_CONDITIONS)))
     for where, d in nrows:

@@ -20,7 +20,7 @@ import re
 
 from quietsky.errors import ConfigError
 from quietsky.limits import LINK_END_TOLERANCE_M, MAX_ALTITUDE_FT
-from quietsky.noise import BUILTIN_NPD, NPD_CONDITIONS
+from quietsky.npd import BUILTIN_NPD, NPD_CONDITIONS
 from quietsky.scenario import loader
 from quietsky.scenario.loader import FORMAT_ID, _id_text
 

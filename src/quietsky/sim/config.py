@@ -7,10 +7,10 @@ import logging
 import os
 from dataclasses import dataclass, replace
 
+from quietsky.atmosphere import TasTable
 from quietsky.dcb import check_dcb_nodes, dcb_active
 from quietsky.errors import ConfigError
 from quietsky.network import Network
-from quietsky.sim.atmosphere import TasTable
 
 LOG = logging.getLogger(__name__)
 

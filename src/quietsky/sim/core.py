@@ -30,11 +30,11 @@ from __future__ import annotations
 import numpy as np
 
 from quietsky import metrics as M
+from quietsky.atmosphere import TasTable
 from quietsky.energy import POWER_PRESETS, step_energy_j
 from quietsky.network import Network
 from quietsky.noise import npd_curve
 from quietsky.sim import neighbours
-from quietsky.sim.atmosphere import TasTable
 from quietsky.sim.config import SIM_PRESETS, SimConfig, compiled_kernels
 from quietsky.sim.lateral import MIN_TURN_RAD, turn_radius_m
 from quietsky.sim.motion import StepMotion, advance
