@@ -50,6 +50,7 @@ Rewards are given to the aircraft that acted in the step, computed after it.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -221,8 +222,10 @@ class Reward:
         self.layers_ft = net.scenario.layers_ft
         self.layer_noise = noise_term(net.layers_m, self.layers_ft, curve, variant)
 
+    @functools.cached_property
     def _kernel_params(self) -> np.ndarray:
-        """The constants of :func:`noise_term`, as it computes them (the compiled kernel's)."""
+        """The constants of :func:`noise_term`, as it computes them (the compiled kernel's;
+        computed once per reward)."""
         c, layers = self.curve, self.layers_ft
         if self.variant == "paper":
             lo = noise.sel_raw_db(float(layers[-1]), c)
@@ -252,7 +255,7 @@ class Reward:
 
             kernels.noise_rewards(
                 r_noise[:, :hi], acted, alt, st.target_alt_m[:, :hi], st.layer[:, :hi],
-                self.layer_noise, self.variant == "paper", self._kernel_params(),
+                self.layer_noise, self.variant == "paper", self._kernel_params,
             )  # fmt: skip
         else:
             r_noise[:, :hi] = np.where(acted, self.layer_noise[st.layer[:, :hi]], 0.0)

@@ -223,25 +223,25 @@ def advance(
         out["vs"][ce, ca] = vs_p[k_fin, cols]
         out["gs"][ce, ca] = gs_p[k_fin, cols]
         prof = {"s": s_p, "alt": alt_p, "x": lat["x"], "y": lat["y"]}
-    return StepMotion(
+    return step_motion(
         substeps=S,
         dt_s=dt_s,
         act=act,
         route=route,
-        s0_m=s_m,
-        x0_m=x_m,
-        y0_m=y_m,
+        s_m=s_m,
+        x_m=x_m,
+        y_m=y_m,
         ux=ux,
         uy=uy,
-        alt0_m=alt_m,
+        alt_m=alt_m,
         tas0_mps=tas0,
-        s_m=out["s"],
-        x_m=out["x"],
-        y_m=out["y"],
+        s_end_m=out["s"],
+        x_end_m=out["x"],
+        y_end_m=out["y"],
         nav_e=nav_e,
         nav_a=nav_a,
         nav=nav,
-        alt_m=out["alt"],
+        alt_end_m=out["alt"],
         vs_mps=out["vs"],
         gs_mps=out["gs"],
         arrived=arrived,
@@ -252,6 +252,21 @@ def advance(
         x_prof_m=prof["x"],
         y_prof_m=prof["y"],
     )
+
+
+def step_motion(
+    *, substeps, dt_s, act, route, s_m, x_m, y_m, ux, uy, alt_m, tas0_mps, s_end_m, x_end_m,
+    y_end_m, alt_end_m, **ends,
+) -> StepMotion:  # fmt: skip
+    """A :class:`StepMotion` from the step's inputs (the start-of-step arrays, as
+    :func:`advance` takes them) and its results (``s_end_m``, ``x_end_m``, ``y_end_m``,
+    ``alt_end_m`` and the other fields by name): the one place that maps the two, for the
+    numpy and the compiled step."""
+    return StepMotion(
+        substeps=int(substeps), dt_s=dt_s, act=act, route=route, s0_m=s_m, x0_m=x_m, y0_m=y_m,
+        ux=ux, uy=uy, alt0_m=alt_m, tas0_mps=tas0_mps, s_m=s_end_m, x_m=x_end_m, y_m=y_end_m,
+        alt_m=alt_end_m, **ends,
+    )  # fmt: skip
 
 
 def _lateral(sel: dict, full: dict, gs_p: np.ndarray, dt_s, tan_bank, net, antic_factor):

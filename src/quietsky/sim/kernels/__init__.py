@@ -27,7 +27,7 @@ import numpy as np
 from quietsky.noise import NPD_VALID_RANGE_FT
 from quietsky.sim.kernels import exposure, motion, paper, separation
 from quietsky.sim.lateral import MIN_SPEED_MPS
-from quietsky.sim.motion import StepMotion
+from quietsky.sim.motion import StepMotion, step_motion
 from quietsky.units import ISA_G0_MPS2, M_TO_FT, PAPER_M_TO_FT
 
 
@@ -45,6 +45,7 @@ class CompiledKernels:
         self.mids = 0.5 * (net.layers_m[1:] + net.layers_m[:-1])  # metrics.altitude_bins
         self._npd = None
         self._power = None
+        self._paper_npd = None
 
     def _npd_params(self, curve) -> np.ndarray:
         if self._npd is None:
@@ -150,8 +151,10 @@ class CompiledKernels:
         """The zone-noise sample of ``Simulator._paper_samples``, compiled (each aircraft's
         :func:`quietsky.metrics.paper_energy`, then :func:`quietsky.metrics.sample_paper_noise`)."""
         st, ms, net = sim.state, sim.metrics, sim.net
-        c = sim.curve
-        npd = np.array([PAPER_M_TO_FT, sim.paper_gate_ft, c.a, c.b, c.c])
+        if self._paper_npd is None:
+            c = sim.curve
+            self._paper_npd = np.array([PAPER_M_TO_FT, sim.paper_gate_ft, c.a, c.b, c.c])
+        npd = self._paper_npd
         paper.paper_noise(
             act, st.alt_m[:, :hi], st.target_alt_m[:, :hi], st.layer[:, :hi], zi, net.zb_vport,
             net.zb_link_paper, int(net.num_vertiports), sim.layer_paper_energy,
@@ -191,32 +194,10 @@ class CompiledKernels:
         if t_e.size:
             nav = {"h": t_h, "leg": t_leg, "ux": t_ux, "uy": t_uy, "aimed": t_aimed}
             nav["switch"] = t_switch
-        return StepMotion(
-            substeps=int(substeps),
-            dt_s=dt_s,
-            act=act,
-            route=route,
-            s0_m=s_m,
-            x0_m=x_m,
-            y0_m=y_m,
-            ux=ux,
-            uy=uy,
-            alt0_m=alt_m,
-            tas0_mps=level_tas_mps,
-            s_m=o_s,
-            x_m=o_x,
-            y_m=o_y,
-            nav_e=t_e,
-            nav_a=t_a,
-            nav=nav,
-            alt_m=o_alt,
-            vs_mps=o_vs,
-            gs_mps=o_gs,
-            arrived=arrived,
-            k_last=k_last,
-            row=row,
-            s_prof_m=p_s,
-            alt_prof_m=p_alt,
-            x_prof_m=p_x,
-            y_prof_m=p_y,
-        )
+        return step_motion(
+            substeps=substeps, dt_s=dt_s, act=act, route=route, s_m=s_m, x_m=x_m, y_m=y_m,
+            ux=ux, uy=uy, alt_m=alt_m, tas0_mps=level_tas_mps, s_end_m=o_s, x_end_m=o_x,
+            y_end_m=o_y, alt_end_m=o_alt, nav_e=t_e, nav_a=t_a, nav=nav, vs_mps=o_vs,
+            gs_mps=o_gs, arrived=arrived, k_last=k_last, row=row, s_prof_m=p_s,
+            alt_prof_m=p_alt, x_prof_m=p_x, y_prof_m=p_y,
+        )  # fmt: skip
