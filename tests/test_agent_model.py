@@ -5,6 +5,7 @@ import torch
 
 from quietsky.agent.model import D2MAVA, ModelConfig, count_parameters
 from quietsky.agent.ppo import PPO_PRESETS
+from quietsky.errors import ConfigError
 
 
 def test_paper_preset_has_660996_parameters():
@@ -86,3 +87,50 @@ def test_attention_ignores_unmasked_order_but_not_content(model):
 def test_config_validation():
     with pytest.raises(ValueError, match="hidden"):
         ModelConfig(hidden=0)
+
+
+def test_hat_weights_interpolate_between_neighbouring_knots():
+    from quietsky.agent.model import hat_weights
+
+    knots = torch.tensor([0.0, 0.05, 0.1, 0.3])
+    rho = torch.tensor([-1.0, 0.0, 0.025, 0.05, 0.07, 0.2, 0.3, 0.9])
+    w = hat_weights(rho, knots)
+    expect = torch.tensor([
+        [1, 0, 0, 0], [1, 0, 0, 0], [0.5, 0.5, 0, 0], [0, 1, 0, 0],
+        [0, 0.6, 0.4, 0], [0, 0, 0.5, 0.5], [0, 0, 0, 1], [0, 0, 0, 1],
+    ], dtype=torch.float32)  # fmt: skip
+    assert torch.allclose(w, expect, atol=1e-6)
+    assert torch.allclose(w.sum(1), torch.ones(len(rho)))
+
+
+def test_rho_heads_at_a_knot_are_that_knots_head():
+    from quietsky.agent.model import hat_weights
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(
+        own_features=6, intruder_features=3, hidden=8, trunk=16, rho_knots=(0, 0.1, 0.3)
+    )
+    model = D2MAVA(cfg)
+    assert model.policy_head.out_features == 9 and model.value_head.out_features == 3
+    own = torch.rand(4, 6)
+    own[:, -1] = torch.tensor([0.0, 0.1, 0.3, 0.2])
+    intr, imask = torch.rand(4, 2, 3), torch.ones(4, 2, dtype=torch.bool)
+    logits, value = model(own, intr, imask)
+    assert logits.shape == (4, 3) and value.shape == (4,)
+    # recompute by hand: trunk on [e_own, a, phi], knot k's head picked at rho = knot k
+    with torch.no_grad():
+        e_own = model.act(model.own_encoder(own))
+        e_int = model.act(model.intruder_encoder(intr))
+        alpha = torch.softmax(torch.einsum("bkh,bh->bk", e_int, e_own @ model.w_score.weight), 1)
+        a = torch.tanh(model.w_context(torch.einsum("bk,bkh->bh", alpha, e_int)))
+        phi = hat_weights(own[:, -1], torch.tensor([0.0, 0.1, 0.3]))
+        h = model.act(model.trunk2(model.act(model.trunk1(torch.cat([e_own, a, phi], 1)))))
+        heads = model.policy_head(h).view(4, 3, 3)
+        for b, k in ((0, 0), (1, 1), (2, 2)):
+            assert torch.allclose(logits[b], heads[b, k], atol=1e-6)
+            assert value[b] == pytest.approx(float(model.value_head(h)[b, k]), abs=1e-6)
+        assert torch.allclose(logits[3], 0.5 * heads[3, 1] + 0.5 * heads[3, 2], atol=1e-6)
+    with pytest.raises(ConfigError, match="increasing"):
+        ModelConfig(rho_knots=(0.1, 0.0))
+    with pytest.raises(ConfigError, match="two or more"):
+        ModelConfig(rho_knots=(0.1,))

@@ -52,6 +52,83 @@ def test_bad_rho_ranges(crossing):
         make(ENV_ID, scenario=crossing, rho_range=(0.0, 1.0))
     with pytest.raises(ConfigError, match="0 <= lo <= hi <= 1"):
         make(ENV_ID, scenario=crossing, rho_input=True, rho_range=(0.5, 1.5))
+    with pytest.raises(ConfigError, match="rho_values needs rho_input"):
+        make(ENV_ID, scenario=crossing, rho_values=(0.0, 1.0))
+    with pytest.raises(ConfigError, match="numbers in \\[0, 1\\]"):
+        make(ENV_ID, scenario=crossing, rho_input=True, rho_values=(0.0, 2.0))
+    with pytest.raises(ConfigError, match="not both"):
+        make(ENV_ID, scenario=crossing, rho_input=True, rho_range=(0, 1), rho_values=(0.5,))
+
+
+def test_a_rho_list_is_drawn_from_with_its_repeats_as_weights(crossing):
+    kw = {"scenario": crossing, "rho_input": True, "rho_values": (0.0, 0.0, 0.0, 0.3)}
+    env = make(ENV_ID, num_envs=64, **kw)
+    env.reset(seed=2)
+    assert set(env.rho) <= {0.0, 0.3}
+    zero = float(np.mean(env.rho == 0.0))
+    assert 0.55 < zero < 0.95  # drawn 3 times in 4 (64 draws)
+    one = make(ENV_ID, num_envs=1, **kw)
+    one.reset(seed=2)
+    assert one.rho[0] == env.rho[0]  # the same episode gets the same rho
+    at = env.config.at_rho(0.1)  # evaluation: every episode at one rho
+    assert at.rho == 0.1 and at.rho_choices is None and at.rho_input
+
+
+def test_per_env_advantage_normalisation():
+    from quietsky.agent.ppo import normalise_per_env
+
+    # 2 steps x 2 envs x 2 slots: env 0 has large advantages, env 1 small ones
+    adv = np.array([[10.0, 30.0, 0.1, 0.0], [20.0, 0.0, 0.3, 0.2]])
+    act = np.array([[True, True, True, False], [True, False, True, True]])
+    out = normalise_per_env(adv, act, num_envs=2)
+    for cols in ((0, 1), (2, 3)):
+        x = out[:, cols][act[:, cols]]
+        assert x.mean() == pytest.approx(0.0, abs=1e-9)
+        assert x.std(ddof=1) == pytest.approx(1.0, rel=1e-6)
+    assert out[0, 3] == 0.0 and out[1, 1] == 0.0  # inactive entries stay 0
+    e0 = np.array([10.0, 30.0, 20.0])
+    assert out[0, 0] == pytest.approx((10.0 - e0.mean()) / e0.std(ddof=1))
+
+
+def test_conditioned_runs_normalise_advantages_per_env_by_default():
+    from quietsky.agent.config import TrainConfig, make_train_config
+
+    cond = make_train_config(0.1, rho_input=True, rho_values=(0.0, 0.2))
+    assert cond.ppo.norm_adv_by == "env"
+    assert make_train_config(0.1).ppo.norm_adv_by == "minibatch"
+    assert (
+        make_train_config(
+            0.1, rho_input=True, rho_range=(0, 1), norm_adv_by="minibatch"
+        ).ppo.norm_adv_by
+        == "minibatch"
+    )
+    back = TrainConfig.from_dict(cond.to_dict())
+    assert back == cond and back.env.rho_values == (0.0, 0.2)
+    old = cond.to_dict()
+    del old["ppo"]["norm_adv_by"], old["env"]["rho_values"]  # a checkpoint from before
+    assert TrainConfig.from_dict(old).ppo.norm_adv_by == "minibatch"
+    with pytest.raises(ConfigError, match="norm_adv_by must be one of"):
+        make_train_config(0.1, norm_adv_by="batch")
+
+
+def test_rho_arguments_parse_a_value_a_range_or_a_list():
+    import argparse
+
+    from quietsky.cli.args import rho_list, rho_or_range
+
+    assert rho_or_range("0.3") == 0.3
+    assert rho_or_range("0:0.3") == (0.0, 0.3)
+    assert rho_or_range("0,0,0.1") == [0.0, 0.0, 0.1]
+    assert rho_list("0,0.1,0.1") == (0.0, 0.1, 0.1)
+    for bad in ("0,,0.1", "0,1.5"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            rho_or_range(bad)
+    from quietsky.experiments.sweep import SweepError
+
+    with pytest.raises(SweepError, match="needs conditioned"):
+        SweepConfig(rhos=(0.0, 0.1), conditioned_rhos=(0.0,))
+    cfg = SweepConfig(rhos=(0.0, 0.1), conditioned=True, conditioned_rhos=(0.0, 0.0, 0.1))
+    assert SweepConfig.from_dict(cfg.__dict__ | {"conditioned_rhos": [0.0, 0.0, 0.1]}) == cfg
 
 
 @pytest.mark.slow
@@ -78,6 +155,15 @@ def test_train_a_range_and_evaluate_at_any_rho(crossing, tmp_path):
         out[rho] = r.stdout
     bad = subprocess.run([*q, "train", "--rho", "1:0"], capture_output=True, text=True)
     assert bad.returncode == 2 and "LO < HI" in bad.stderr
+    run = tmp_path / "list"
+    r = subprocess.run(
+        [*q, "train", "--rho", "0,0,0.5", "--scenario", crossing, "--updates", "1", "--threads",
+         "1", "--out", str(run), "--quiet"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["env"]["rho_values"] == [0.0, 0.0, 0.5] and cfg["ppo"]["norm_adv_by"] == "env"
 
 
 @pytest.mark.slow

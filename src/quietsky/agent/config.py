@@ -7,10 +7,12 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from quietsky.agent.model import ModelConfig
+from quietsky.agent.model import ModelConfig, check_knots
 from quietsky.env.vector import ENV_PRESETS, EnvConfig
 from quietsky.errors import ConfigError
 from quietsky.limits import MAX_MINUTES
+
+NORM_ADV_SCOPES = ("minibatch", "env")
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,12 @@ class PPOConfig:
     ent_coef: float = 0.01
     max_grad_norm: float | None = 0.5
     norm_adv: bool = True
+    # where advantages are normalised: "minibatch" (each minibatch) or "env" (each env's
+    # samples of the rollout, once per update: in a rho-conditioned run every env has its own
+    # rho, so each rho's advantages get the same scale instead of the noisiest rho's)
+    norm_adv_by: str = "minibatch"
+    # a rho-conditioned policy's per-rho heads (model.py): their rho knots, () = one head
+    rho_knots: tuple[float, ...] = ()
     eval_every: int = 10  # updates between evaluations
     eval_episodes: int = 4
     eval_greedy: bool = True
@@ -55,6 +63,11 @@ class PPOConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.norm_adv_by not in NORM_ADV_SCOPES:
+            raise ConfigError(
+                f"norm_adv_by must be one of {', '.join(NORM_ADV_SCOPES)}, got {self.norm_adv_by!r}"
+            )
+        object.__setattr__(self, "rho_knots", check_knots(self.rho_knots))
         if self.value_loss not in ("mse", "huber"):
             raise ConfigError(f"value_loss must be 'mse' or 'huber', got {self.value_loss!r}")
         for name in ("gamma", "gae_lambda"):
@@ -65,7 +78,7 @@ class PPOConfig:
 
     @property
     def model(self) -> ModelConfig:
-        return ModelConfig(hidden=self.hidden, trunk=self.trunk)
+        return ModelConfig(hidden=self.hidden, trunk=self.trunk, rho_knots=self.rho_knots)
 
 
 #: Named presets (data). ``paper``: the reference hyperparameters of spec 7.2 on the 256-unit
@@ -116,8 +129,9 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, d: dict) -> TrainConfig:
         env = dict(d["env"])
-        if env.get("rho_range") is not None:  # JSON has lists
-            env["rho_range"] = tuple(env["rho_range"])
+        for name in ("rho_range", "rho_values"):  # JSON has lists
+            if env.get(name) is not None:
+                env[name] = tuple(env[name])
         return cls(EnvConfig(**env), PPOConfig(**d["ppo"]), int(d["seed"]))
 
 
@@ -127,9 +141,14 @@ def make_train_config(
     seed: int = 0,
     env_preset: str = "default",
     threads: int | None = None,
+    norm_adv_by: str | None = None,
+    rho_knots: tuple[float, ...] | None = None,
     **env_overrides,
 ) -> TrainConfig:
-    """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``."""
+    """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``,
+    ``norm_adv_by`` its advantage normalisation (None: ``env`` for a rho-conditioned env, whose
+    envs each have their own rho, else the preset's), ``rho_knots`` the per-rho heads of a
+    conditioned policy (None: :func:`default_knots`; ``()``: one head)."""
     if preset not in PPO_PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
     if env_preset not in ENV_PRESETS:
@@ -140,7 +159,31 @@ def make_train_config(
     ppo = PPO_PRESETS[preset]
     if threads is not None:
         ppo = dataclasses.replace(ppo, num_threads=threads)
+    if env.rho_choices is not None:
+        norm_adv_by = norm_adv_by or "env"
+        rho_knots = default_knots(env) if rho_knots is None else rho_knots
+    elif rho_knots:
+        raise ConfigError("rho_knots needs a rho-conditioned env (rho_range or rho_values)")
+    if norm_adv_by is not None:
+        ppo = dataclasses.replace(ppo, norm_adv_by=norm_adv_by)
+    if rho_knots is not None:
+        ppo = dataclasses.replace(ppo, rho_knots=tuple(rho_knots))
     return TrainConfig(env, ppo, seed)
+
+
+#: knots of a rho range's per-rho heads (a list's are its own values)
+RANGE_KNOTS = 5
+
+
+def default_knots(env: EnvConfig) -> tuple[float, ...]:
+    """The per-rho heads of a conditioned env: a list's distinct values, or ``RANGE_KNOTS``
+    evenly spaced over a range; ``()`` (one head) when it has a single value."""
+    if env.rho_values is not None:
+        knots = tuple(sorted(set(env.rho_values)))
+    else:
+        lo, hi = env.rho_range
+        knots = tuple(lo + (hi - lo) * k / (RANGE_KNOTS - 1) for k in range(RANGE_KNOTS))
+    return knots if len(set(knots)) > 1 else ()
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,17 @@ Architecture (``hidden`` = 256, ``trunk`` = 512 in the paper preset)::
     h = LeakyReLU(Dense_trunk(LeakyReLU(Dense_trunk([e_own, a]))))
     logits = Dense_3(h), value = Dense_1(h)
 
+With ``rho_knots`` (a rho-conditioned policy: the last ownship feature is the env's rho) the
+rho enters twice more: its hat-function weights over the knots, ``phi(rho)`` [B, n] (piecewise
+linear, 1 at its own knot, summing to 1, flat beyond the ends), are appended to the trunk's
+input, and there is one policy and value head per knot, mixed by ``phi``::
+
+    h = ... Dense_trunk([e_own, a, phi]) ...
+    logits = sum_k phi_k Dense_3^k(h),  value = sum_k phi_k Dense_1^k(h)
+
+so at a knot's rho the policy is that knot's head on the shared trunk, and rho values with
+different reward scales do not share one output layer.
+
 One set of parameters serves every aircraft. Unlike the reference, padded intruder rows are
 masked out of the softmax (score -inf), and an aircraft with no intruder gets a zero context
 (``a = tanh(0) = 0``). Commands ``action_mask`` rules out get logit -inf. The score is computed as
@@ -38,12 +49,36 @@ class ModelConfig:
     trunk: int = 512  # width of the two shared trunk layers
     leaky_slope: float = 0.2
     num_actions: int = 3
+    rho_knots: tuple[float, ...] = ()  # per-rho heads of a rho-conditioned policy (increasing)
 
     def __post_init__(self) -> None:
         for name in ("own_features", "intruder_features", "hidden", "trunk", "num_actions"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+        object.__setattr__(self, "rho_knots", check_knots(self.rho_knots))
+
+
+def check_knots(knots) -> tuple[float, ...]:
+    """``knots`` as a tuple of floats, strictly increasing (a ConfigError otherwise); ``()``
+    or two or more values."""
+    k = tuple(float(v) for v in knots)
+    if len(k) == 1 or any(b <= a for a, b in zip(k, k[1:])):
+        raise ConfigError(f"rho_knots must be two or more increasing values, got {knots!r}")
+    return k
+
+
+def hat_weights(rho: torch.Tensor, knots: torch.Tensor) -> torch.Tensor:
+    """Piecewise-linear interpolation weights ``[B, n]`` of ``rho [B]`` over ``knots [n]``
+    (increasing): two neighbouring knots share the weight, the ends hold beyond the range."""
+    r = rho.clamp(float(knots[0]), float(knots[-1]))[:, None]
+    left = torch.cat([knots[:1], knots[:-1]])  # the knot before each (itself at the start)
+    right = torch.cat([knots[1:], knots[-1:]])
+    up = (r - left) / torch.where(knots > left, knots - left, torch.ones_like(knots))
+    down = (right - r) / torch.where(right > knots, right - knots, torch.ones_like(knots))
+    w = torch.where(r <= knots, up, down)
+    w = torch.where(r == knots, torch.ones_like(w), w)
+    return w.clamp(0.0, 1.0)
 
 
 class D2MAVA(nn.Module):
@@ -54,11 +89,14 @@ class D2MAVA(nn.Module):
         self.intruder_encoder = nn.Linear(c.intruder_features, c.hidden)
         self.w_score = nn.Linear(c.hidden, c.hidden, bias=False)
         self.w_context = nn.Linear(c.hidden, c.hidden, bias=False)
-        self.trunk1 = nn.Linear(2 * c.hidden, c.trunk)
+        n = len(c.rho_knots)
+        self.trunk1 = nn.Linear(2 * c.hidden + n, c.trunk)
         self.trunk2 = nn.Linear(c.trunk, c.trunk)
-        self.policy_head = nn.Linear(c.trunk, c.num_actions)
-        self.value_head = nn.Linear(c.trunk, 1)
+        self.policy_head = nn.Linear(c.trunk, c.num_actions * max(n, 1))
+        self.value_head = nn.Linear(c.trunk, max(n, 1))
         self.act = nn.LeakyReLU(c.leaky_slope)
+        if n:
+            self.register_buffer("knots", torch.tensor(c.rho_knots), persistent=False)
 
     def forward(
         self,
@@ -81,12 +119,20 @@ class D2MAVA(nn.Module):
         else:
             context = torch.zeros_like(e_own)
         a = torch.tanh(self.w_context(context))
-        h = self.act(self.trunk1(torch.cat([e_own, a], dim=1)))
-        h = self.act(self.trunk2(h))
-        logits = self.policy_head(h)
+        if not self.config.rho_knots:
+            h = self.act(self.trunk1(torch.cat([e_own, a], dim=1)))
+            h = self.act(self.trunk2(h))
+            logits, value = self.policy_head(h), self.value_head(h).squeeze(-1)
+        else:
+            phi = hat_weights(own[:, -1], self.knots)  # [B, n]
+            h = self.act(self.trunk1(torch.cat([e_own, a, phi], dim=1)))
+            h = self.act(self.trunk2(h))
+            n, m = phi.shape[1], self.config.num_actions
+            logits = torch.einsum("bn,bnm->bm", phi, self.policy_head(h).view(-1, n, m))
+            value = (phi * self.value_head(h)).sum(1)
         if action_mask is not None:
             logits = logits.masked_fill(~action_mask, float("-inf"))
-        return logits, self.value_head(h).squeeze(-1)
+        return logits, value
 
 
 def count_parameters(model: nn.Module) -> int:

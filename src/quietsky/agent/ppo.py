@@ -232,6 +232,21 @@ def collect_rollout(env, model, obs, generator, cfg: TrainConfig, dev) -> tuple[
     return rollout, obs
 
 
+def normalise_per_env(adv: np.ndarray, active: np.ndarray, num_envs: int) -> np.ndarray:
+    """Advantages ``[T, E * A]`` with each env's active samples scaled to mean 0, std 1 (an env
+    with one sample keeps it centred only); inactive entries stay 0."""
+    T, n = adv.shape
+    a = adv.reshape(T, num_envs, n // num_envs)
+    m = active.reshape(a.shape)
+    out = np.zeros_like(a)
+    for e in range(num_envs):
+        x = a[:, e][m[:, e]]
+        if x.size:
+            sd = x.std(ddof=1) if x.size > 1 else 0.0
+            out[:, e][m[:, e]] = (x - x.mean()) / (sd + 1e-8)
+    return out.reshape(T, n)
+
+
 def optimise(model, optimizer, batch: dict, rng, ppo: PPOConfig, dev) -> tuple[dict, float]:
     """``epochs`` passes of shuffled minibatches over ``batch`` (the rollout's active samples
     with their advantages ``adv`` and returns ``ret``); returns the mean loss statistics and
@@ -249,7 +264,7 @@ def optimise(model, optimizer, batch: dict, rng, ppo: PPOConfig, dev) -> tuple[d
             mb = perm[start : start + ppo.minibatch_size]
             logits, values = model(b["own"][mb], b["intr"][mb], b["imask"][mb], b["amask"][mb])
             a_mb = b["adv"][mb]
-            if ppo.norm_adv and mb.numel() > 1:
+            if ppo.norm_adv and ppo.norm_adv_by == "minibatch" and mb.numel() > 1:
                 a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
             loss, st = ppo_loss(
                 logits, values, b["action"][mb], b["logp"][mb], a_mb, b["ret"][mb],
@@ -367,6 +382,8 @@ def train(
         )  # fmt: skip
         act_mask = ro.active
         b = {k: torch.cat(v) for k, v in ro.stored.items()}
+        if ppo.norm_adv and ppo.norm_adv_by == "env":
+            adv = normalise_per_env(adv, act_mask, E)
         b["adv"] = torch.as_tensor(adv[act_mask], dtype=torch.float32, device=dev)
         b["ret"] = torch.as_tensor(ret[act_mask], dtype=torch.float32, device=dev)
         n = int(b["adv"].shape[0])

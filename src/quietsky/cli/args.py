@@ -63,8 +63,12 @@ num_envs = int_in(1, MAX_NUM_ENVS)
 rho = float_in(0.0, 1.0, lo_open=False)
 
 
-def rho_or_range(text: str) -> float | tuple[float, float]:
-    """An argparse type: one rho, or ``LO:HI`` (a rho-conditioned policy's training range)."""
+def rho_or_range(text: str) -> float | tuple[float, float] | list[float]:
+    """An argparse type: one rho; ``LO:HI`` (a rho-conditioned policy's training range, a
+    tuple); or ``A,B,...`` (the list a rho-conditioned policy draws from, a list: a value given
+    twice is drawn twice as often)."""
+    if "," in text:
+        return list(rho_list(text))
     if ":" not in text:
         return rho(text)
     parts = text.split(":")
@@ -74,6 +78,27 @@ def rho_or_range(text: str) -> float | tuple[float, float]:
     if not lo < hi:
         raise argparse.ArgumentTypeError(f"expected LO < HI in LO:HI, got {text!r}")
     return (lo, hi)
+
+
+def rho_list(text: str) -> tuple[float, ...]:
+    """An argparse type: a comma list of rho values in [0, 1], repeats kept (they weight a
+    draw)."""
+    items = [x.strip() for x in text.split(",")]
+    if not all(items):
+        raise argparse.ArgumentTypeError(f"expected a comma list of rho values, got {text!r}")
+    return tuple(rho(x) for x in items)
+
+
+def knot_list(text: str) -> tuple[float, ...]:
+    """An argparse type: ``none`` (one head) or an increasing comma list of rho values."""
+    if text.strip().lower() == "none":
+        return ()
+    knots = rho_list(text)
+    if len(knots) < 2 or any(b <= a for a, b in zip(knots, knots[1:])):
+        raise argparse.ArgumentTypeError(
+            f"expected 'none' or two or more increasing rho values, got {text!r}"
+        )
+    return knots
 
 
 def weight_list(text: str) -> tuple[float, ...]:

@@ -311,9 +311,24 @@ def _train(sub) -> None:
         type=A.rho_or_range,
         required=True,
         help="noise weight in [0, 1]: 0 separation only, 1 noise only; LO:HI trains one "
-        "rho-conditioned policy, each env drawing its rho uniformly on [LO, HI] per episode",
+        "rho-conditioned policy, each env drawing its rho uniformly on [LO, HI] per episode; "
+        "A,B,... one drawing it from the list (a value given twice is drawn twice as often)",
     )
     tr.add_argument("--preset", default="fast", help="PPO preset: fast (default) or paper")
+    tr.add_argument(
+        "--adv-norm",
+        choices=("minibatch", "env"),
+        default=None,
+        help="normalise advantages per minibatch or per env and update (default: env for a "
+        "rho-conditioned policy, each env having its own rho; else the preset's, minibatch)",
+    )
+    tr.add_argument(
+        "--rho-knots",
+        type=A.knot_list,
+        default=None,
+        help="a rho-conditioned policy's per-rho heads: increasing comma list of rho values, or "
+        "none for one head (default: a list's own values, 5 even knots on a range)",
+    )
     tr.add_argument(
         "--env-preset",
         default="default",
@@ -402,6 +417,12 @@ def _studies(sub) -> None:
         action="store_true",
         help="also one rho-conditioned policy per seed (rho uniform on the grid's range), "
         "evaluated at every rho of the grid on the same episodes",
+    )
+    sw.add_argument(
+        "--conditioned-rhos",
+        type=A.rho_list,
+        help="the comma list each rho-conditioned policy draws its training rho from, a value "
+        "given twice drawn twice as often (default: uniform on the grid's range)",
     )
     sw.add_argument(
         "--conditioned-updates",

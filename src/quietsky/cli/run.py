@@ -136,21 +136,26 @@ def cmd_train(args) -> int:
 
     if args.updates is None and args.steps is None and args.minutes is None:
         args.minutes = 5.0
-    conditioned = isinstance(args.rho, tuple)
-    extra = {"rho_input": True, "rho_range": args.rho} if conditioned else {}
+    conditioned = isinstance(args.rho, (tuple, list))
+    extra = {}
+    if isinstance(args.rho, tuple):
+        extra = {"rho_input": True, "rho_range": args.rho}
+    elif conditioned:
+        extra = {"rho_input": True, "rho_values": tuple(args.rho)}
     if args.energy_weight:
         extra.update(energy_weight=args.energy_weight, energy_term=args.energy_term)
     extra.update(A.dcb_env(args))
-    rho = 0.5 * (args.rho[0] + args.rho[1]) if conditioned else args.rho
+    lo, hi = (min(args.rho), max(args.rho)) if conditioned else (args.rho, args.rho)
+    rho = 0.5 * (lo + hi)
     cfg = make_train_config(
-        rho, args.preset, args.seed, args.env_preset, args.threads, scenario=args.scenario, **extra
-    )
-    rho_name = (
-        f"{rho_text(args.rho[0])}-{rho_text(args.rho[1])}-conditioned"
-        if conditioned
-        else rho_text(args.rho)
-    )
-    rho_desc = f"{args.rho[0]:g}:{args.rho[1]:g}" if conditioned else f"{args.rho:g}"
+        rho, args.preset, args.seed, args.env_preset, args.threads, scenario=args.scenario,
+        norm_adv_by=args.adv_norm, rho_knots=args.rho_knots, **extra,
+    )  # fmt: skip
+    rho_name = f"{rho_text(lo)}-{rho_text(hi)}-conditioned" if conditioned else rho_text(rho)
+    if isinstance(args.rho, tuple):
+        rho_desc = f"{lo:g}:{hi:g}"
+    else:
+        rho_desc = ",".join(f"{r:g}" for r in args.rho) if conditioned else f"{rho:g}"
     budget = Budget(updates=args.updates, env_steps=args.steps, minutes=args.minutes)
     check_device(args.device)
     load_scenario(args.scenario)  # a bad scenario fails before the run directory exists

@@ -24,6 +24,7 @@ def _sweep_config(args):
         eval_episodes=args.episodes,
         conditioned=getattr(args, "conditioned", False),
         conditioned_updates=getattr(args, "conditioned_updates", None),
+        conditioned_rhos=getattr(args, "conditioned_rhos", None),
         snapshot_every=getattr(args, "snapshot_every", None),
         **{k: v for k, v in A.dcb_env(args).items()},
         energy_weights=getattr(args, "energy_weights", (0.0,)),

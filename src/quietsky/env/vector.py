@@ -128,9 +128,11 @@ class EnvConfig:
     obs_features: str = "base"  # "base" (the reference's information) | "rich" (observation.py)
     separation_term: str = "count"  # "count" (n_same, spec 5.3) | "risk" (reward.py)
     # rho-conditioned policies: the env's rho is an ownship feature; with rho_range each env
-    # draws its rho uniformly from [lo, hi] at every episode start (training), else uses rho
+    # draws its rho uniformly from [lo, hi] at every episode start (training), with rho_values
+    # uniformly from the list (a value given twice is drawn twice as often), else uses rho
     rho_input: bool = False
     rho_range: tuple[float, float] | None = None
+    rho_values: tuple[float, ...] | None = None
     # energy (reward.py): the weight of the energy term (0: the two-weight reward) and its kind
     energy_weight: float = 0.0
     energy_term: str = "power"  # "power" (battery energy above level flight) | "per-climb"
@@ -174,6 +176,23 @@ class EnvConfig:
             if not self.rho_input:
                 raise ConfigError("rho_range needs rho_input (the policy must see its rho)")
             object.__setattr__(self, "rho_range", (float(rr[0]), float(rr[1])))
+        if self.rho_values is not None:
+            rv = self.rho_values
+            ok = (
+                isinstance(rv, (tuple, list))
+                and len(rv) >= 1
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in rv)
+                and all(0.0 <= v <= 1.0 for v in rv)
+            )
+            if not ok:
+                raise ConfigError(
+                    f"rho_values must be a non-empty list of numbers in [0, 1], got {rv!r}"
+                )
+            if self.rho_range is not None:
+                raise ConfigError("give rho_range or rho_values, not both")
+            if not self.rho_input:
+                raise ConfigError("rho_values needs rho_input (the policy must see its rho)")
+            object.__setattr__(self, "rho_values", tuple(float(v) for v in rv))
         if self.reward == "paper" and self.separation_term != "count":
             raise ConfigError(
                 "separation_term 'risk' needs reward 'default' (the paper reward is the "
@@ -181,7 +200,7 @@ class EnvConfig:
             )
         if self.reward == "paper" and self.energy_weight:
             raise ConfigError("energy_weight needs reward 'default' (the paper reward has none)")
-        hi_rho = self.rho_range[1] if self.rho_range is not None else rho
+        hi_rho = max(self.rho_choices) if self.rho_choices else rho
         check_energy_weights(hi_rho, self.energy_weight, self.energy_term)
         if self.vertical_threshold_m is not None and not self.vertical_threshold_m > 0:
             raise ConfigError(
@@ -197,6 +216,16 @@ class EnvConfig:
                 raise ConfigError(f"{name} must be a number, got {v!r}")
         object.__setattr__(self, "dcb_nodes", check_dcb_nodes(self.dcb_nodes))
         self.sim  # validates the DCB fields (SimConfig)  # noqa: B018
+
+    @property
+    def rho_choices(self) -> tuple[float, ...] | None:
+        """The rho values a training env draws from (``rho_range``: its two ends), or None
+        when every episode uses ``rho``."""
+        return self.rho_range or self.rho_values
+
+    def at_rho(self, rho: float) -> EnvConfig:
+        """This env with every episode at ``rho`` (how a conditioned policy is evaluated)."""
+        return replace(self, rho=rho, rho_range=None, rho_values=None)
 
     @property
     def observation(self) -> ObservationConfig:
@@ -455,22 +484,22 @@ class VectorEnv:
 
     # -- pieces ---------------------------------------------------------------------------------
     def _draw_rho(self, envs: np.ndarray) -> None:
-        """With ``rho_range``, give the envs of the mask a new rho, uniform on the range, drawn
-        from (reset seed, episode number): the same episode gets the same rho however many
-        envs run."""
-        rr = self.config.rho_range
-        if rr is None:
+        """With ``rho_range`` (``rho_values``), give the envs of the mask a new rho, uniform on
+        the range (the list), drawn from (reset seed, episode number): the same episode gets
+        the same rho however many envs run."""
+        rr, rv = self.config.rho_range, self.config.rho_values
+        if rr is None and rv is None:
             return
         for e in np.flatnonzero(envs):
             u = np.random.default_rng([self.seed or 0, int(self.episode[e])]).random()
-            self.rho[e] = rr[0] + (rr[1] - rr[0]) * u
+            self.rho[e] = rr[0] + (rr[1] - rr[0]) * u if rr is not None else rv[int(u * len(rv))]
 
     def _observe(self, pairs=None) -> Observation:
         rho = self.rho if self.config.rho_input else None
         return build_observation(self.sim, self.config.observation, pairs=pairs, rho=rho)
 
     def _rewards(self, pairs) -> RewardTerms:
-        varying = self.config.rho_range is not None
+        varying = self.config.rho_choices is not None
         return self.reward(self.sim, pairs, rho=self.rho if varying else None)
 
 

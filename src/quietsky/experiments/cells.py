@@ -90,6 +90,9 @@ class SweepConfig:
     conditioned: bool = False
     # PPO updates of each conditioned policy (None: train_updates)
     conditioned_updates: int | None = None
+    # the list each conditioned policy draws its training rho from, a value given twice drawn
+    # twice as often (None: uniform on [min, max] of rhos)
+    conditioned_rhos: tuple[float, ...] | None = None
     # keep best.pt every this many updates (cells/<cell>/snapshots/) for learning curves
     snapshot_every: int | None = None
     # ground-delay DCB of every cell's env (quietsky.dcb): headway (s) at every node, 0 = off;
@@ -124,6 +127,15 @@ class SweepConfig:
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
                 raise SweepError(f"{name} must be an integer >= 1 or unset, got {v!r}")
+        if self.conditioned_rhos is not None:
+            cr = self.conditioned_rhos
+            if not cr or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and 0.0 <= v <= 1.0
+                for v in cr
+            ):
+                raise SweepError(f"conditioned_rhos must be rho values in [0, 1], got {cr!r}")
+            if not self.conditioned:
+                raise SweepError("conditioned_rhos needs conditioned (--conditioned)")
         if self.snapshot_every is not None:
             every = PPO_PRESETS[self.preset].eval_every if self.preset in PPO_PRESETS else 1
             if self.snapshot_every % every:
@@ -224,8 +236,8 @@ class SweepConfig:
     def from_dict(cls, d: dict) -> SweepConfig:
         names = {f.name for f in dataclasses.fields(cls)}
         d = {k: v for k, v in d.items() if k in names}  # sweep.json also holds the scenario hash
-        for k in ("rhos", "baselines", "eval_modes", "energy_weights"):
-            if k in d:
+        for k in ("rhos", "baselines", "eval_modes", "energy_weights", "conditioned_rhos"):
+            if d.get(k) is not None:
                 d[k] = tuple(d[k])
         return cls(**d)
 

@@ -104,7 +104,7 @@ def evaluate_snapshot(
         policy, ckpt_cfg = load_policy(snap, greedy=(mode == "greedy"), max_threads=threads)
         env = ckpt_cfg.env.with_(scenario=cfg.scenario)
         if conditioned:
-            env = env.with_(rho=rho, rho_range=None)
+            env = env.at_rho(rho)
         recs = run_episodes(net, policy, episodes, cfg.eval_seed, min(episodes, 20), env)
         atomic_write_json(
             target,

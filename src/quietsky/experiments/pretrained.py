@@ -137,6 +137,12 @@ def rerecord_pretrained(src: Path, cfg: SweepConfig, dest: Path) -> dict:
     return index
 
 
+def rho_span(env: dict) -> list[float]:
+    """[lo, hi] of the rho values a conditioned run's env (as in its config.json) trained on."""
+    vals = env.get("rho_range") or env.get("rho_values")
+    return [min(vals), max(vals)]
+
+
 def ship_conditioned(run_dir: str | Path, command: str, dest: str | Path = PRETRAINED_DIR) -> dict:
     """Make ``run_dir/best.pt`` (a rho-conditioned training run) the shipped
     ``pretrained:conditioned``; its evaluation is recorded by re-recording from a
@@ -151,7 +157,7 @@ def ship_conditioned(run_dir: str | Path, command: str, dest: str | Path = PRETR
     index["conditioned"] = {
         "file": "conditioned.pt",
         "sha256": hashlib.sha256(data).hexdigest(),
-        "recipe": {"command": command, "rho_range": cfg["env"]["rho_range"], "config": cfg},
+        "recipe": {"command": command, "rho_range": rho_span(cfg["env"]), "config": cfg},
     }
     atomic_write_json(out / "index.json", index)
     return index

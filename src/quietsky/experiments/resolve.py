@@ -65,9 +65,10 @@ def resolve_run(
 
     check_device(device)
     policy, cfg = load_policy(path, greedy=greedy, device=device, threads=threads)
-    if cfg.env.rho_range is not None:  # conditioned: evaluated at one rho (default: mid-range)
-        changes["rho_range"] = None
-    env_config = cfg.env.with_(**changes)
+    env_config = cfg.env
+    if env_config.rho_choices is not None:  # conditioned: evaluated at one rho (default: its own)
+        env_config = env_config.at_rho(changes.get("rho", env_config.rho))
+    env_config = env_config.with_(**changes)
     net = build_network(load_scenario(env_config.scenario))
     return ResolvedRun(
         policy, env_config, net, f"{name} ({'greedy' if greedy else 'sampled'})", True

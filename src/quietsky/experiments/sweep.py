@@ -146,8 +146,12 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
     extra = {}
     rho = cell.rho
     if cell.kind == "conditioned":
-        lo, hi = min(cfg.rhos), max(cfg.rhos)
-        extra = {"rho_input": True, "rho_range": (lo, hi)}
+        if cfg.conditioned_rhos is not None:
+            lo, hi = min(cfg.conditioned_rhos), max(cfg.conditioned_rhos)
+            extra = {"rho_input": True, "rho_values": cfg.conditioned_rhos}
+        else:
+            lo, hi = min(cfg.rhos), max(cfg.rhos)
+            extra = {"rho_input": True, "rho_range": (lo, hi)}
         rho = 0.5 * (lo + hi)
     if cfg.dcb_headway_s or cfg.dcb_nodes:
         extra.update(cfg.dcb_env())
@@ -188,7 +192,7 @@ def _evaluate_cell(
         policy, ckpt_cfg = load_policy(best, greedy=(mode == "greedy"), max_threads=threads)
         env = env_cfg or ckpt_cfg.env.with_(scenario=cfg.scenario, **cfg.dcb_env())
         if conditioned:  # one rho at a time, on the same episodes as the per-rho policies
-            env = env.with_(rho=rho, rho_range=None)
+            env = env.at_rho(rho)
         recs = run_episodes(net, policy, cfg.eval_episodes, cfg.eval_seed, n_envs, env)
         atomic_write_json(
             target,
