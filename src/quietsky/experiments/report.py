@@ -29,8 +29,9 @@ FULL = SweepConfig(
 
 #: The study of the learned front (issue 14): the rich observations and the risk separation
 #: term, ρ where the trade-off lives, 3 seeds; one ρ-conditioned policy per seed with twice the
-#: updates of a per-ρ cell; snapshots every 20 updates for the learning curves, evaluated on 10
-#: of the 100 episodes at FRONT_CURVE_UPDATES.
+#: updates of a per-ρ cell, drawing half its episodes at ρ = 0 (the safe end, the hardest to
+#: learn) and the rest spread over the live range; snapshots every 20 updates for the learning
+#: curves, evaluated on 10 of the 100 episodes at FRONT_CURVE_UPDATES.
 FRONT = SweepConfig(
     rhos=(0.0, 0.05, 0.1, 0.15, 0.2, 0.3),
     seeds=3,
@@ -39,6 +40,7 @@ FRONT = SweepConfig(
     eval_episodes=100,
     conditioned=True,
     conditioned_updates=240,
+    conditioned_rhos=(0.0, 0.0, 0.0, 0.0, 0.02, 0.05, 0.1, 0.3),
     snapshot_every=20,
 )
 FRONT_CURVE_EPISODES = 10
@@ -217,9 +219,16 @@ def write_report(
         from quietsky.experiments.curve import curve_markdown
 
         curve_md = f"\n## Learning curves of the front\n\n{curve_markdown(curve)}\n"
+    draws = cfg.get("conditioned_rhos")
     conditioned = (
-        f"; one ρ-conditioned policy per seed on [{min(cfg['rhos']):g}, {max(cfg['rhos']):g}] "
-        f"with {cfg.get('conditioned_updates') or cfg['train_updates']} updates"
+        (
+            "; one ρ-conditioned policy per seed, ρ drawn from "
+            + ", ".join(f"{r:g}" for r in draws)
+            if draws
+            else f"; one ρ-conditioned policy per seed on [{min(cfg['rhos']):g}, "
+            f"{max(cfg['rhos']):g}]"
+        )
+        + f" with {cfg.get('conditioned_updates') or cfg['train_updates']} updates"
         if cfg.get("conditioned")
         else ""
     )
