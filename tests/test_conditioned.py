@@ -75,7 +75,7 @@ def test_a_rho_list_is_drawn_from_with_its_repeats_as_weights(crossing):
 
 
 def test_per_env_advantage_normalisation():
-    from quietsky.agent.ppo import normalise_per_env
+    from quietsky.agent.losses import normalise_per_env
 
     # 2 steps x 2 envs x 2 slots: env 0 has large advantages, env 1 small ones
     adv = np.array([[10.0, 30.0, 0.1, 0.0], [20.0, 0.0, 0.3, 0.2]])

@@ -1,6 +1,6 @@
 """The pure pieces of PPO: generalised advantage estimation with separate terminated and
-truncated flags (:func:`gae`), and the clipped surrogate, value and entropy losses
-(:func:`ppo_loss`)."""
+truncated flags (:func:`gae`), the clipped surrogate, value and entropy losses
+(:func:`ppo_loss`), and per-env advantage normalisation (:func:`normalise_per_env`)."""
 
 from __future__ import annotations
 
@@ -90,3 +90,18 @@ def ppo_loss(
             "clip_fraction": float(((ratio - 1.0).abs() > clip_coef).float().mean()),
         }
     return loss, stats
+
+
+def normalise_per_env(adv: np.ndarray, active: np.ndarray, num_envs: int) -> np.ndarray:
+    """Advantages ``[T, E * A]`` with each env's active samples scaled to mean 0, std 1 (an env
+    with one sample keeps it centred only); inactive entries stay 0."""
+    T, n = adv.shape
+    a = adv.reshape(T, num_envs, n // num_envs)
+    m = active.reshape(a.shape)
+    out = np.zeros_like(a)
+    for e in range(num_envs):
+        x = a[:, e][m[:, e]]
+        if x.size:
+            sd = x.std(ddof=1) if x.size > 1 else 0.0
+            out[:, e][m[:, e]] = (x - x.mean()) / (sd + 1e-8)
+    return out.reshape(T, n)

@@ -9,8 +9,9 @@ import numpy as np
 import torch
 
 from quietsky.agent.checkpoint import CheckpointError, check_weights, load_checkpoint
+from quietsky.agent.config import TrainConfig
 from quietsky.agent.model import D2MAVA, ModelConfig
-from quietsky.agent.ppo import TrainConfig, observation_tensors
+from quietsky.agent.rollout import observation_tensors
 from quietsky.agent.threads import auto_threads, macs_per_row
 from quietsky.env.observation import Observation
 from quietsky.policies.base import EpisodeRNGs
