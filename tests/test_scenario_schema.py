@@ -23,7 +23,7 @@ from quietsky.scenario import (
     parse_scenario,
     parse_scenario_with_warnings,
 )
-from quietsky.scenario import loader as L
+from quietsky.scenario import reader as L
 from quietsky.scenario.schema import json_schema
 from quietsky.scenario.template import template
 from quietsky.sim.core import Simulator

@@ -1,6 +1,6 @@
 """A JSON Schema (draft 2020-12) of the scenario format, for editors (``quietsky scenario schema``).
 
-Generated from the loader's own field tables (:mod:`quietsky.scenario.loader`), so it lists
+Generated from the loader's own field tables (:mod:`quietsky.scenario.reader`), so it lists
 exactly the keys the loader accepts: types, required keys, defaults, unknown keys rejected
 (``additionalProperties: false``) and the numeric bounds its range checks record. Rules that
 span several keys or tables (references between ids, connected routes, ...) cannot be written
@@ -30,7 +30,7 @@ from quietsky.limits import (
     MIN_LINK_LENGTH_M,
 )
 from quietsky.npd import BUILTIN_NPD, NPD_CONDITIONS
-from quietsky.scenario import loader as L
+from quietsky.scenario import reader as L
 from quietsky.scenario.semantic import PLAUSIBLE_AMBIENT_DB
 
 __all__ = ["SCHEMA_DIALECT", "json_schema"]

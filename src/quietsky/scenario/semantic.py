@@ -51,8 +51,8 @@ from quietsky.npd import BUILTIN_NPD, NPD_CONDITIONS
 from quietsky.units import EARTH_RADIUS_M, FT_TO_M
 
 if TYPE_CHECKING:  # the loader imports this module
-    from quietsky.scenario.loader import _Reader
     from quietsky.scenario.model import Route
+    from quietsky.scenario.reader import _Reader
 
 PLAUSIBLE_AMBIENT_DB = (30.0, 80.0)  # outside: a warning (urban ambient levels, dB(A))
 MAX_WARNINGS_PER_KIND = 50  # more of one kind are summed up in one last warning

@@ -22,7 +22,7 @@ from quietsky.errors import ConfigError
 from quietsky.limits import LINK_END_TOLERANCE_M, MAX_ALTITUDE_FT
 from quietsky.npd import BUILTIN_NPD, NPD_CONDITIONS
 from quietsky.scenario import loader
-from quietsky.scenario.loader import FORMAT_ID, _id_text
+from quietsky.scenario.reader import FORMAT_ID, _id_text
 
 __all__ = ["template"]
 
