@@ -34,15 +34,10 @@ from quietsky.atmosphere import TasTable
 from quietsky.energy import POWER_PRESETS, step_energy_j
 from quietsky.network import Network
 from quietsky.noise import npd_curve
-from quietsky.sim import neighbours
+from quietsky.sim import neighbours, recorder
 from quietsky.sim.config import SIM_PRESETS, SimConfig, compiled_kernels
 from quietsky.sim.lateral import MIN_TURN_RAD, turn_radius_m
 from quietsky.sim.motion import StepMotion, advance
-from quietsky.sim.separation import (
-    los_in_interval,
-    paper_link_filter,
-    remaining_paths_intersect,
-)
 from quietsky.sim.state import WorldState, allocate, clear_slots, reset_envs
 from quietsky.sim.traffic import release_holds, spawn_departures
 from quietsky.units import KT_TO_MPS
@@ -209,10 +204,10 @@ class Simulator:
         self._apply_commands(a, act, hi)
 
         mo = self._move(act, hi)
-        self._energy(mo, hi)
-        zone_iv = self._clean_exposure(mo, hi)
+        recorder.record_energy(self, mo, hi)
+        zone_iv = recorder.record_clean_exposure(self, mo, hi)
         near = self._near_pairs(mo)
-        self._clean_los(mo, near)
+        recorder.record_clean_los(self, mo, near)
 
         st.s_m[:, :hi] = mo.s_m  # the motion leaves slots that did not fly as they were
         st.x_m[:, :hi] = mo.x_m
@@ -235,11 +230,11 @@ class Simulator:
         t_start = st.t_s.copy()
         self._advance_clock(live)
 
-        self._paper_samples(hi, act, st.zone_iv[:, :hi], near, first_step)
+        recorder.record_paper_samples(self, hi, act, st.zone_iv[:, :hi], near, first_step)
         self._arrivals(mo.arrived, t_start[:, None] + (mo.k_last + 1) * cfg.dt_s)
         self._on_arrivals(*np.nonzero(mo.arrived))
         released = self._traffic(live)
-        self._sample_paper_altitude(first_step)
+        recorder.record_paper_altitude(self, first_step)
         self._update_neighbours(released)
         self._end_episodes(live)
 
@@ -333,38 +328,6 @@ class Simulator:
         self.state.t_s += self.config.decision_interval_s * live
         self.state.steps += live
 
-    def _energy(self, mo: StepMotion, hi: int) -> None:
-        """Battery energy of the step per aircraft (:func:`quietsky.energy.step_energy_j`), at
-        the mean of the start and end ground speeds (no wind: the airspeed) and the time each
-        slot flew (arrivals stop early)."""
-        if self._kernel:
-            return self._kernel.energy(self, mo, hi)
-        self.step_energy_change_j[:, :hi] = 0.0
-        e, a = np.nonzero(mo.act & (mo.k_last >= 0))
-        if e.size == 0:
-            return
-        st, ms = self.state, self.metrics
-        # cruising slots that flew the whole step read the per-layer table (the same numbers:
-        # mean speed and altitude of a step at constant speed and altitude are those constants)
-        table = (mo.row[e, a] < 0) & (mo.k_last[e, a] == mo.substeps - 1)
-        total = np.empty(e.size)
-        change = np.empty(e.size)
-        layer = st.layer[e[table], a[table]]
-        total[table] = self.layer_step_energy_j[0][layer]
-        change[table] = self.layer_step_energy_j[1][layer]
-        o = np.flatnonzero(~table)
-        if o.size:
-            eo, ao = e[o], a[o]
-            speed = 0.5 * (st.gs_mps[eo, ao] + mo.gs_mps[eo, ao])
-            flown = (mo.k_last[eo, ao] + 1) * mo.dt_s
-            total[o], change[o] = step_energy_j(
-                speed, mo.alt0_m[eo, ao], mo.alt_m[eo, ao], flown, self.power
-            )
-        ac = st.ac[e, a]  # one slot per aircraft: (e, ac) pairs are unique
-        ms.energy_j[e, ac] += total
-        ms.energy_change_j[e, ac] += change
-        self.step_energy_change_j[e, a] = change
-
     def _apply_commands(self, a: np.ndarray, act: np.ndarray, hi: int) -> None:
         st = self.state
         if self._kernel:
@@ -382,145 +345,10 @@ class Simulator:
             level, np.where(moved, a, 1), st.last_effective[:, :hi]
         )
 
-    def _clean_exposure(self, mo: StepMotion, hi: int) -> np.ndarray:
-        """Clean altitude time and noise passages of the step; returns the final zone intervals."""
-        if self._kernel:
-            return self._kernel.clean_exposure(self, mo, hi)
-        st, ms, net = self.state, self.metrics, self.net
-        dt = self.config.dt_s
-        layers = net.layers_m
-        cruise = mo.act & (mo.row < 0)  # level at a layer all step
-        cr_e, cr_a = np.nonzero(cruise)
-        n_fly = mo.n_flying
-        ce, ca = np.nonzero(mo.row >= 0)  # profile column order
-        fly_p = mo.k_last[ce, ca] >= np.arange(mo.substeps)[:, None]
-        layer = st.layer[:, :hi].astype(np.int64)
-        M.add_altitude_time(
-            ms,
-            np.concatenate([cr_e, np.broadcast_to(ce, fly_p.shape)[fly_p]]),
-            np.concatenate([1 + layer[cr_e, cr_a], M.altitude_bins(mo.alt_prof_m, layers)[fly_p]]),
-            np.concatenate([n_fly[cr_e, cr_a] * dt, np.full(int(fly_p.sum()), dt)]),
-        )
-        energy = np.where(cruise, self.layer_exposure[layer] * (dt * n_fly), 0.0)
-        rate_p = M.exposure_rate(mo.alt_prof_m, self.curve)  # [S, n] of the profile columns
-        energy[ce, ca] = (rate_p * dt * fly_p).sum(axis=0)
-
-        zi0 = st.zone_iv[:, :hi]
-        zi1 = net.zone_interval(mo.route, mo.s_m)
-        slow = mo.act & ((zi1 != zi0) | (ms.visit_zone[:, :hi] != net.zb_zone[zi0]))
-        M.add_passage_time(ms, hi, mo.act & ~slow, energy, n_fly * dt)
-        se, sa = np.nonzero(slow)
-        if se.size:
-            s_k, _, fly_k = mo.track(se, sa)
-            zone_k = net.zb_zone[net.zone_interval(mo.route[se, sa], s_k)]
-            row = mo.row[se, sa]  # cruising slots are level at their layer all step
-            rate_k = np.broadcast_to(self.layer_exposure[layer[se, sa]], s_k.shape).copy()
-            prof = row >= 0
-            rate_k[:, prof] = rate_p[:, row[prof]]
-            M.step_passages(ms, se, sa, fly_k, zone_k, rate_k * dt, dt)
-        return zi1
-
     def _near_pairs(self, mo: StepMotion):
         """Neighbour pairs, both airborne, that can come within d_los during this step:
         ``(e, i, j, index into the neighbour list)``."""
         return neighbours.near_pairs(self.state, self.step_radius_h_m, self.step_radius_v_m)
-
-    def _clean_los(self, mo: StepMotion, near) -> None:
-        """Continuous LOS over the substeps for the pairs that can reach d_los."""
-        st, net = self.state, self.net
-        pe, pi, pj, idx = near
-        if pe.size == 0:
-            return
-        if self._kernel:
-            return self._kernel.clean_los(self, mo, near)
-        n = pe.size
-        # substep tracks of both ends of every pair in one pass: columns [:n] are i, [n:] are j
-        ee, aa = np.concatenate([pe, pe]), np.concatenate([pi, pj])
-        x, y, alt, fly = mo.positions(ee, aa, net)
-
-        def rel(start, path):  # [S + 1, n] relative coordinate i - j, start of step first
-            d = np.empty((mo.substeps + 1, n))
-            d[0] = start[pe, pi] - start[pe, pj]
-            d[1:] = path[:, :n] - path[:, n:]
-            return d
-
-        rx, ry, rz = rel(st.x_m, x), rel(st.y_m, y), rel(st.alt_m, alt)
-        both = fly[:, :n] & fly[:, n:]
-        d_min, t_los = los_in_interval(
-            (rx[:-1], ry[:-1], rz[:-1]), (rx[1:], ry[1:], rz[1:]), self.config.dt_s, self.d_los_m
-        )
-        end_in = both & (rx[1:] ** 2 + ry[1:] ** 2 + rz[1:] ** 2 < self.d_los_m**2)
-        start_in = np.concatenate([st.cand_los[idx][None], end_in[:-1]])
-        onsets = (both & (d_min < self.d_los_m) & ~start_in).sum(axis=0)
-        M.accumulate_los(
-            self.metrics,
-            pe,
-            onsets,
-            np.where(both, t_los, 0.0).sum(axis=0),
-            np.where(both, d_min, np.inf).min(axis=0),
-        )
-        st.cand_los[idx] = end_in[-1]
-
-    def _paper_samples(self, hi: int, act: np.ndarray, zi: np.ndarray, near, first_step) -> None:
-        """Decision-time samples of the paper protocol; ``near``: the pairs that could reach
-        d_los during the step (every pair within it now is among them). A pair in LOS flags
-        each end that acted as ownship (spec 6.1: the intruder need only be active): every
-        airborne aircraft but one in its creation step (``first_step``), which the reference
-        creates inside the step, before its first decision."""
-        st, net = self.state, self.net
-        if self._kernel:
-            self._kernel.paper_noise(self, hi, act, zi)
-        else:
-            alt = st.alt_m[:, :hi]
-            layer = st.layer[:, :hi].astype(np.int64)
-            level = alt == st.target_alt_m[:, :hi]
-            energy = self.layer_paper_energy[layer]
-            ne, na = np.nonzero(act & ~level)
-            energy[ne, na] = M.paper_energy(alt[ne, na], self.curve, self.paper_gate_ft)
-            M.sample_paper_noise(
-                self.metrics, act, energy, net.zb_vport[zi], self._link_zone(zi),
-                net.zone_ambient_db,
-            )  # fmt: skip
-        flag = np.zeros(act.shape, dtype=bool)
-        ce, ci, cj, _ = near
-        if ce.size and self._kernel:
-            flag = self._kernel.paper_los_flags(self, hi, near, zi, act & ~first_step)
-        elif ce.size:
-            dx = st.x_m[ce, ci] - st.x_m[ce, cj]
-            dy = st.y_m[ce, ci] - st.y_m[ce, cj]
-            dz = st.alt_m[ce, ci] - st.alt_m[ce, cj]
-            sel = dx * dx + dy * dy + dz * dz < self.d_los_m**2
-            if sel.any():
-                pe, pi, pj = ce[sel], ci[sel], cj[sel]
-                ok = paper_link_filter(
-                    net.zb_link_paper[zi[pe, pi]], net.zb_link_paper[zi[pe, pj]], net.link_reverse
-                )
-                pe, pi, pj = pe[ok], pi[ok], pj[ok]
-                ok = remaining_paths_intersect(
-                    net,
-                    st.route[pe, pi],
-                    st.leg[pe, pi],
-                    st.x_m[pe, pi],
-                    st.y_m[pe, pi],
-                    st.route[pe, pj],
-                    st.leg[pe, pj],
-                    st.x_m[pe, pj],
-                    st.y_m[pe, pj],
-                )
-                own = act & ~first_step
-                pe, pi, pj = pe[ok], pi[ok], pj[ok]
-                flag[pe, pi] |= own[pe, pi]
-                flag[pe, pj] |= own[pe, pj]
-        if self._kernel:
-            self._kernel.paper_los_sample(self, hi, flag, act & ~first_step)
-        else:
-            M.sample_paper_los(
-                self.metrics, hi, flag, act & ~first_step, self.config.decision_interval_s
-            )
-
-    def _link_zone(self, zi: np.ndarray) -> np.ndarray:
-        link = self.net.zb_link_paper[zi]
-        return np.where(link >= 0, link + self.net.num_vertiports, -1)
 
     def _arrivals(self, arrived: np.ndarray, t_arrive: np.ndarray) -> None:
         st, ms = self.state, self.metrics
@@ -575,20 +403,6 @@ class Simulator:
             self.state, e, self.net, self.dcb_passages, self.dcb_node_h,
             cfg.decision_interval_s, cfg.first_departure_s,
         )  # fmt: skip
-
-    def _sample_paper_altitude(self, first_step: np.ndarray) -> None:
-        """Reference altitude keys (spec 6.3): no sample at an aircraft's creation instant; its
-        first sample (after its creation step, before its first decision) is a ground key (the
-        reference's "80" or "0"), like aircraft held on the ground; then the target layer."""
-        st = self.state
-        hi = self.window()
-        if self._kernel:
-            return self._kernel.paper_altitude_sample(self, first_step, hi)
-        present = st.used[:, :hi] & ~st.finished[:, None]
-        present &= st.t_spawn_s[:, :hi] < st.t_s[:, None]
-        ground = ~st.acted[:, :hi]
-        ground[:, : first_step.shape[1]] |= first_step
-        M.sample_paper_altitude(self.metrics, present, ground, st.layer[:, :hi])
 
     def _update_neighbours(self, released: tuple[np.ndarray, np.ndarray] | None) -> None:
         """:func:`quietsky.sim.neighbours.update` (``released=None`` forces a rebuild)."""

@@ -56,7 +56,7 @@ class CompiledKernels:
         return self._npd
 
     def energy(self, sim, mo: StepMotion, hi: int) -> None:
-        """``Simulator._energy``, compiled: the battery energy of the step per aircraft."""
+        """``recorder.record_energy``, compiled: the battery energy of the step per aircraft."""
         if self._power is None:
             self._power = exposure.power_params(sim.power)
         st, ms = sim.state, sim.metrics
@@ -117,7 +117,7 @@ class CompiledKernels:
         )  # fmt: skip
 
     def paper_altitude_sample(self, sim, first_step, hi: int) -> None:
-        """``Simulator._sample_paper_altitude``, compiled."""
+        """``recorder.record_paper_altitude``, compiled."""
         st = sim.state
         paper.paper_altitude_sample(
             st.used, st.finished, st.t_spawn_s, st.t_s, st.acted, first_step, st.layer,
@@ -125,7 +125,7 @@ class CompiledKernels:
         )  # fmt: skip
 
     def paper_los_flags(self, sim, hi: int, near, zi, own):
-        """The LOS flags of ``Simulator._paper_samples``, compiled."""
+        """The LOS flags of ``recorder.record_paper_samples``, compiled."""
         st, net = sim.state, sim.net
         ce, ci, cj, _ = near
         return separation.paper_los_flags(
@@ -136,7 +136,7 @@ class CompiledKernels:
         )  # fmt: skip
 
     def clean_los(self, sim, mo: StepMotion, near) -> None:
-        """``Simulator._clean_los``, compiled: continuous LOS over the substeps of the pairs
+        """``recorder.record_clean_los``, compiled: continuous LOS over the substeps of the pairs
         ``near`` that can reach d_los (into ``sim.metrics`` and the neighbour list's flags)."""
         pe, pi, pj, idx = near
         ms = sim.metrics
@@ -148,7 +148,7 @@ class CompiledKernels:
         )  # fmt: skip
 
     def paper_noise(self, sim, hi: int, act, zi) -> None:
-        """The zone-noise sample of ``Simulator._paper_samples``, compiled (each aircraft's
+        """The zone-noise sample of ``recorder.record_paper_samples``, compiled (each aircraft's
         :func:`quietsky.metrics.paper_energy`, then :func:`quietsky.metrics.sample_paper_noise`)."""
         st, ms, net = sim.state, sim.metrics, sim.net
         if self._paper_npd is None:
@@ -162,7 +162,7 @@ class CompiledKernels:
         )  # fmt: skip
 
     def clean_exposure(self, sim, mo: StepMotion, hi: int) -> np.ndarray:
-        """``Simulator._clean_exposure``, compiled: the clean altitude time and noise passages
+        """``recorder.record_clean_exposure``, compiled: the clean altitude time and noise passages
         of the step (into ``sim.metrics``); returns the final zone intervals [E, W]."""
         st, ms, net = sim.state, sim.metrics, sim.net
         return exposure.clean_exposure(

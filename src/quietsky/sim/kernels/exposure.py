@@ -1,5 +1,5 @@
-"""Compiled clean exposure (``Simulator._clean_exposure``: altitude time and zone passages) and
-battery energy of the step (``Simulator._energy``, :func:`quietsky.energy.step_energy_j`)."""
+"""Compiled clean exposure (``recorder.record_clean_exposure``: altitude time and zone passages) and
+battery energy of the step (``recorder.record_energy``, :func:`quietsky.energy.step_energy_j`)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Compiled separation: continuous LOS over the substeps (``Simulator._clean_los``), the
+"""Compiled separation: continuous LOS over the substeps (``recorder.record_clean_los``), the
 neighbour list (grid search, refresh, dropped pairs), and the paper protocol's LOS flags and
 intruder filter with the reference filters of :mod:`quietsky.sim.separation`."""
 
@@ -72,7 +72,7 @@ def clean_los(
             else:
                 frac = 1.0 if c0 < 0 else 0.0
             t_los = frac * dt
-            # onsets, time in LOS, minimum separation (Simulator._clean_los)
+            # onsets, time in LOS, minimum separation (recorder.record_clean_los)
             if both and d_min < d_los and not start_in:
                 onsets += 1
             v = t_los if both else 0.0
@@ -286,7 +286,7 @@ def paper_los_flags(
     ce, ci, cj, x, y, alt, zi, zb_link, link_reverse, route, leg, own, d_los2, suffix,
     route_segs, route_first, leg_last, leg_end_xy, route_legs_xy,
 ):  # fmt: skip
-    """The paper LOS flags [E, W] of ``Simulator._paper_samples``: each end that may count as
+    """The paper LOS flags [E, W] of ``recorder.record_paper_samples``: each end that may count as
     ownship (``own``) of a pair within d_los that the reference filters (f), (g), (e) keep."""
     E, W = own.shape
     flag = np.zeros((E, W), dtype=np.bool_)
