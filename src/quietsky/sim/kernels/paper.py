@@ -64,7 +64,8 @@ def paper_los_sample(flag, acted, paper_flag, events, seconds, interval_s):
 
 @numba.njit(cache=True)
 def paper_altitude_sample(used, finished, t_spawn, t_s, acted, first_step, layer, counts, hi):
-    """:func:`quietsky.sim.recorder.record_paper_altitude` and :func:`quietsky.metrics.sample_paper_altitude`:
+    """:func:`~quietsky.sim.recorder.record_paper_altitude` and
+    :func:`quietsky.metrics.sample_paper_altitude`:
     key 0 on the ground (and in the creation step, ``first_step`` [E, W1]), else 1 + layer."""
     E = used.shape[0]
     w1 = first_step.shape[1]
