@@ -157,13 +157,22 @@ def test_train_a_range_and_evaluate_at_any_rho(crossing, tmp_path):
     assert bad.returncode == 2 and "LO < HI" in bad.stderr
     run = tmp_path / "list"
     r = subprocess.run(
-        [*q, "train", "--rho", "0,0,0.5", "--scenario", crossing, "--updates", "1", "--threads",
-         "1", "--out", str(run), "--quiet"],
+        [*q, "train", "--rho", "0,0,0.5", "--scenario", crossing, "--updates", "10", "--threads",
+         "1", "--snapshot-every", "10", "--out", str(run), "--quiet"],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["env"]["rho_values"] == [0.0, 0.0, 0.5] and cfg["ppo"]["norm_adv_by"] == "env"
+    assert cfg["ppo"]["rho_knots"] == [0.0, 0.5]  # the list's own values
+    assert (run / "snapshots" / "best-u000010.pt").exists()
+    bad = subprocess.run(
+        [*q, "train", "--rho", "0", "--scenario", crossing, "--updates", "1", "--snapshot-every",
+         "7", "--out", str(tmp_path / "bad")],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "multiple of the preset's eval_every" in bad.stderr
+    assert not (tmp_path / "bad").exists()
 
 
 @pytest.mark.slow

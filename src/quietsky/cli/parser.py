@@ -289,6 +289,13 @@ def _train(sub) -> None:
     tr.add_argument(
         "--resume", action="store_true", help="continue the run in --out from its last checkpoint"
     )
+    tr.add_argument(
+        "--snapshot-every",
+        type=UPDATES,
+        metavar="K",
+        help="keep best.pt as it stands every K updates in snapshots/ (a multiple of the "
+        "preset's evaluation interval; for learning curves)",
+    )
     allow_change(tr)
     tr.add_argument("--device", default="cpu", help="torch device (cpu, cuda, cuda:1, ...)")
     tr.add_argument(

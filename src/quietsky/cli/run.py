@@ -129,7 +129,7 @@ def cmd_train(args) -> int:
     from tqdm import tqdm
 
     from quietsky.agent.device import check_device
-    from quietsky.agent.ppo import Budget, make_train_config
+    from quietsky.agent.ppo import Budget, check_snapshot_every, make_train_config
     from quietsky.experiments.cells import rho_text
     from quietsky.experiments.train import run_training
     from quietsky.scenario import load_scenario
@@ -156,6 +156,7 @@ def cmd_train(args) -> int:
         rho_desc = f"{lo:g}:{hi:g}"
     else:
         rho_desc = ",".join(f"{r:g}" for r in args.rho) if conditioned else f"{rho:g}"
+    check_snapshot_every(args.snapshot_every, cfg.ppo.eval_every)  # before the run exists
     budget = Budget(updates=args.updates, env_steps=args.steps, minutes=args.minutes)
     check_device(args.device)
     load_scenario(args.scenario)  # a bad scenario fails before the run directory exists
@@ -206,6 +207,7 @@ def cmd_train(args) -> int:
             device=args.device,
             on_update=on_update,
             allow_scenario_change=args.allow_scenario_change,
+            snapshot_every=args.snapshot_every,
         )
     finally:
         bar.close()
