@@ -171,6 +171,21 @@ def make_train_config(
     return TrainConfig(env, ppo, seed)
 
 
+def conditioned_env(
+    rho_range: tuple[float, float] | None = None, rho_values=None
+) -> tuple[float, dict]:
+    """``(rho, env overrides)`` of a rho-conditioned run drawing from ``rho_range`` or from the
+    list ``rho_values``: rho is the middle of the span (the env's own, used by evaluation when
+    no rho is given)."""
+    if rho_values is not None:
+        vals = tuple(float(v) for v in rho_values)
+        extra = {"rho_input": True, "rho_values": vals}
+    else:
+        vals = tuple(float(v) for v in rho_range)
+        extra = {"rho_input": True, "rho_range": vals}
+    return 0.5 * (min(vals) + max(vals)), extra
+
+
 #: knots of a rho range's per-rho heads (a list's are its own values)
 RANGE_KNOTS = 5
 

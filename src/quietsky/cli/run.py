@@ -128,6 +128,7 @@ def cmd_plan(args) -> int:
 def cmd_train(args) -> int:
     from tqdm import tqdm
 
+    from quietsky.agent.config import conditioned_env
     from quietsky.agent.device import check_device
     from quietsky.agent.ppo import Budget, check_snapshot_every, make_train_config
     from quietsky.experiments.cells import rho_text
@@ -137,16 +138,15 @@ def cmd_train(args) -> int:
     if args.updates is None and args.steps is None and args.minutes is None:
         args.minutes = 5.0
     conditioned = isinstance(args.rho, (tuple, list))
-    extra = {}
+    rho, extra = args.rho, {}
     if isinstance(args.rho, tuple):
-        extra = {"rho_input": True, "rho_range": args.rho}
+        rho, extra = conditioned_env(rho_range=args.rho)
     elif conditioned:
-        extra = {"rho_input": True, "rho_values": tuple(args.rho)}
+        rho, extra = conditioned_env(rho_values=args.rho)
     if args.energy_weight:
         extra.update(energy_weight=args.energy_weight, energy_term=args.energy_term)
     extra.update(A.dcb_env(args))
-    lo, hi = (min(args.rho), max(args.rho)) if conditioned else (args.rho, args.rho)
-    rho = 0.5 * (lo + hi)
+    lo, hi = (min(args.rho), max(args.rho)) if conditioned else (rho, rho)
     cfg = make_train_config(
         rho, args.preset, args.seed, args.env_preset, args.threads, scenario=args.scenario,
         norm_adv_by=args.adv_norm, rho_knots=args.rho_knots, **extra,

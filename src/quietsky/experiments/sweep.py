@@ -133,6 +133,7 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
             atomic_write_bytes(best, resolve(f"pretrained:{name}").read_bytes())
         return None
     from quietsky.agent.checkpoint import load_checkpoint
+    from quietsky.agent.config import conditioned_env
     from quietsky.agent.ppo import Budget, TrainConfig, make_train_config
     from quietsky.experiments.train import run_training
 
@@ -147,12 +148,9 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
     rho = cell.rho
     if cell.kind == "conditioned":
         if cfg.conditioned_rhos is not None:
-            lo, hi = min(cfg.conditioned_rhos), max(cfg.conditioned_rhos)
-            extra = {"rho_input": True, "rho_values": cfg.conditioned_rhos}
+            rho, extra = conditioned_env(rho_values=cfg.conditioned_rhos)
         else:
-            lo, hi = min(cfg.rhos), max(cfg.rhos)
-            extra = {"rho_input": True, "rho_range": (lo, hi)}
-        rho = 0.5 * (lo + hi)
+            rho, extra = conditioned_env(rho_range=(min(cfg.rhos), max(cfg.rhos)))
     if cfg.dcb_headway_s or cfg.dcb_nodes:
         extra.update(cfg.dcb_env())
     if cell.energy:
