@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install -q -c constraints.txt
 ALL_EXTRAS := test,bluesky,ray,torchrl,supersuit,gis,fast,dev
 
-.PHONY: install install-run install-rllib demo test test-slow test-rllib lock-rllib test-all test-latest test-compat test-wheel lock lint bench clean
+.PHONY: install install-run install-rllib demo test test-slow test-rllib lock-rllib test-all test-latest test-compat test-wheel lock lint docs bench clean
 
 $(PY):
 	python3 -m venv $(VENV)
@@ -56,7 +56,7 @@ install-rllib: $(RLLIB_PY)
 	$(RLLIB_PY) -m pip install -q -c constraints-rllib.txt -e ".[test,rllib]"
 
 test-rllib: install-rllib
-	$(RLLIB_PY) -m pytest -m "slow or not slow" tests/test_env_gym.py tests/test_env_parallel.py \
+	$(RLLIB_PY) -m pytest -m "slow or not slow" tests/env/test_gym.py tests/env/test_parallel.py \
 		tests/test_interop_rllib.py
 
 # Refresh constraints-rllib.txt: constraints.txt's pins with RLlib's gymnasium, then freeze.
@@ -86,7 +86,7 @@ test-compat:
 	.venv-compat/bin/python -m pip install -q -c constraints.txt -e ".[test]" && \
 		.venv-compat/bin/python -m pip install -q "pettingzoo==1.27.*"
 	.venv-compat/bin/python -c "import pettingzoo; print('pettingzoo', pettingzoo.__version__)"
-	.venv-compat/bin/python -m pytest tests/test_env_parallel.py -s -q
+	.venv-compat/bin/python -m pytest tests/env/test_parallel.py -s -q
 
 # Refresh constraints.txt: resolve the newest releases (torch pinned), freeze them, then run
 # `make test` to check the new pins before committing them.
@@ -99,9 +99,17 @@ lock:
 	} > constraints.txt.tmp && mv constraints.txt.tmp constraints.txt
 	rm -rf .venv-lock
 
+# Style, types and the package's layers (pyproject.toml: [tool.ruff], [tool.mypy], [tool.importlinter]).
 lint: $(PY)
 	$(PIP) -e ".[dev]"
-	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check .
+	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check . && $(VENV)/bin/mypy && \
+		$(VENV)/bin/lint-imports
+
+# The documentation site (mkdocs.yml, docs/*.md) into build/site; --strict fails on any broken
+# link or anchor.
+docs: $(PY)
+	$(PIP) -e ".[docs]"
+	$(VENV)/bin/mkdocs build --strict
 
 bench: install
 	$(VENV)/bin/quietsky bench env && $(VENV)/bin/quietsky bench train && \

@@ -12,10 +12,9 @@ import json
 
 import torch
 
+from quietsky.compose import resolve_policy, run_episodes
 from quietsky.env.vector import ENV_PRESETS
-from quietsky.experiments.simulate import run_episodes
 from quietsky.network import build_network
-from quietsky.policies import make_policy
 from quietsky.scenario import load_scenario
 
 POLICIES = (
@@ -36,7 +35,7 @@ def main() -> None:
     for preset in ("default", "paper"):
         cfg = ENV_PRESETS[preset].with_(scenario="south-austin", rho=0.5)
         for p in POLICIES:
-            for r in run_episodes(net, make_policy(p, net), 2, 7, 2, cfg):
+            for r in run_episodes(net, resolve_policy(p, net), 2, 7, 2, cfg):
                 h.update(json.dumps({k: repr(v) for k, v in r.scalars.items()}).encode())
                 h.update(json.dumps(r.zones, sort_keys=True, default=repr).encode())
     print(f"south-austin outputs sha256 {h.hexdigest()}")

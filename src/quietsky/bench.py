@@ -15,6 +15,8 @@ subprocess (so its peak resident memory is its own) until at least ``min_seconds
 
 from __future__ import annotations
 
+import contextlib
+import io
 import multiprocessing as mp
 import os
 import resource
@@ -36,25 +38,19 @@ def _worker(
 ) -> None:
     if kernel != "auto":  # the simulators below resolve "auto" through the variable
         os.environ["QUIETSKY_KERNEL"] = kernel
-    from quietsky.network import build_network
-    from quietsky.scenario import load_scenario
+    from quietsky.compose import load_network
+    from quietsky.sim.backends import motion_model
     from quietsky.sim.core import SimConfig, Simulator
 
-    net = build_network(load_scenario(scenario))
+    net = load_network(scenario)
     steps = episodes = 0
     elapsed = 0.0
     backend, _, kind = kind.rpartition("-")
     if kind == "sim":
-        if backend == "bluesky":
-            import contextlib
-            import io
-
-            from quietsky.bluesky.backend import BlueSkySimulator as Simulator
-
-            with contextlib.redirect_stdout(io.StringIO()):  # BlueSky's start-up chatter
-                sim = Simulator(net, num_envs, SimConfig(substeps=substeps))
-        else:
-            sim = Simulator(net, num_envs, SimConfig(substeps=substeps))
+        cfg = SimConfig(substeps=substeps)
+        with contextlib.redirect_stdout(io.StringIO()):  # BlueSky's start-up chatter
+            motion = motion_model(backend or "builtin", net, num_envs, cfg)
+            sim = Simulator(net, num_envs, cfg, motion=motion)
         climb = np.full((num_envs, sim.max_aircraft), 2, dtype=np.int64)
         _warm_up(sim, climb)
         while elapsed < min_seconds:
@@ -68,15 +64,9 @@ def _worker(
     else:
         from quietsky.env.vector import EnvConfig, VectorEnv
 
-        cfg = EnvConfig(scenario=scenario, backend=backend or "builtin")
-        if backend == "bluesky":
-            import contextlib
-            import io
-
-            with contextlib.redirect_stdout(io.StringIO()):
-                env = VectorEnv(cfg, num_envs, network=net)
-        else:
-            env = VectorEnv(cfg, num_envs, network=net)
+        env_cfg = EnvConfig(scenario=scenario, backend=backend or "builtin")
+        with contextlib.redirect_stdout(io.StringIO()):  # BlueSky's start-up chatter
+            env = VectorEnv(env_cfg, num_envs, network=net)
         climb = np.full((num_envs, env.max_aircraft), 2, dtype=np.int64)
         _warm_up(env, climb)
         obs, _ = env.reset()
@@ -130,15 +120,14 @@ def _scale_worker(traffic: float, vertiports: int, seed: int, q) -> None:
     import tempfile
     from pathlib import Path
 
+    from quietsky.compose import load_network
     from quietsky.env.vector import EnvConfig, VectorEnv
     from quietsky.experiments.scaling import generated_scenario
-    from quietsky.network import build_network
-    from quietsky.scenario import load_scenario
 
     with tempfile.TemporaryDirectory() as tmp:
         path = generated_scenario(vertiports, traffic, seed, Path(tmp))
         t0 = time.perf_counter()
-        net = build_network(load_scenario(path))
+        net = load_network(path)
         build_s = time.perf_counter() - t0
         env = VectorEnv(EnvConfig(scenario=str(path)), 1, network=net, autoreset=False)
     climb = np.full((1, env.max_aircraft), 2, dtype=np.int64)
@@ -306,8 +295,7 @@ def bench_soak(
     """
     import gc
 
-    from quietsky.experiments.resolve import resolve_run
-    from quietsky.experiments.simulate import run_episodes
+    from quietsky.compose import resolve_run, run_episodes
 
     phases = {}
     start = {"rss_mb": rss_mb(), "objects": len(gc.get_objects())}

@@ -37,3 +37,7 @@ class UnknownArgumentError(ConfigError, TypeError):
 
 class DataError(QuietskyError, ValueError):
     """A file quietsky wrote earlier (a run's or sweep's records) is missing or damaged."""
+
+
+class TrajectoryError(QuietskyError, ValueError):
+    """A file is not a readable quietsky trajectory (:mod:`quietsky.viz.trajectory`)."""

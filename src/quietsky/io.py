@@ -49,10 +49,13 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` as UTF-8 to ``path`` atomically (:func:`atomic_write_bytes`); returns the
+    path."""
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> Path:
+    """Write ``obj`` as strict JSON (:func:`json_text`) to ``path`` atomically; returns the path."""
     return atomic_write_text(path, json_text(obj))
 
 
@@ -119,6 +122,8 @@ def finite_json(o: Any) -> Any:
 def atomic_write_csv(
     path: str | os.PathLike, rows: Iterable[Mapping[str, Any]], fieldnames: Sequence[str]
 ) -> Path:
+    """Write ``rows`` as CSV to ``path`` atomically: a header of ``fieldnames``, then each row's
+    values of them (missing ones empty, floats exactly by ``repr``); returns the path."""
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(fieldnames), lineterminator="\n")
     writer.writeheader()

@@ -41,6 +41,8 @@ def _holder_record() -> dict:
 
 
 def describe(record: dict | None) -> str:
+    """The holder named by a lock's ``record``, for messages: ``pid P on HOST (command, started
+    T)``, or ``another process`` without a record."""
     if not record:
         return "another process"
     return (

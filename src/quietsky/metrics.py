@@ -113,6 +113,8 @@ _DEFAULTS = {
 
 
 def allocate_metrics(E: int, A: int, Z: int, NL: int, N: int) -> MetricsState:
+    """Metrics for ``E`` envs, ``A`` slots, ``Z`` zones, ``NL`` layers and ``N`` scheduled aircraft,
+    every field at its start-of-episode value."""
     shapes = {
         "los_events": (E,),
         "los_seconds": (E,),
@@ -139,6 +141,7 @@ def allocate_metrics(E: int, A: int, Z: int, NL: int, N: int) -> MetricsState:
 
 
 def reset_metrics(ms: MetricsState, envs: np.ndarray) -> None:
+    """Set every field of the envs ``envs`` to its start-of-episode value."""
     for k, v in _DEFAULTS.items():
         getattr(ms, k)[envs] = v
 
@@ -158,6 +161,7 @@ def clear_slot_metrics(ms: MetricsState, e: np.ndarray, a: np.ndarray) -> None:
 
 
 def copy_metrics(ms: MetricsState) -> MetricsState:
+    """A copy of ``ms`` with every field's array copied."""
     return MetricsState(**{f.name: getattr(ms, f.name).copy() for f in fields(ms)})
 
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -74,7 +75,7 @@ def _check_observation(obs, step: int) -> None:
 
 
 def check_vector_env(
-    make_env: Callable[[], object], steps: int = 300, seed: int = 0
+    make_env: Callable[[], Any], steps: int = 300, seed: int = 0
 ) -> EnvCheckResult:
     """Check two fresh envs of ``make_env()`` over ``steps`` steps (see the module docstring).
 

@@ -1,50 +1,120 @@
-"""Training configuration: PPO hyper-parameters and presets, the run configuration (env, PPO,
-seed, threads) and the training budget."""
+"""Training configuration: the model's sizes, PPO hyper-parameters and presets, the run
+configuration (env, PPO, seed, threads) and the training budget."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
-from quietsky.agent.model import ModelConfig, check_knots
 from quietsky.env.vector import ENV_PRESETS, EnvConfig
 from quietsky.errors import ConfigError
 from quietsky.limits import MAX_MINUTES
 
 NORM_ADV_SCOPES = ("minibatch", "env")
+VALUE_LOSSES = ("mse", "huber")
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The D2MAV-A network's sizes (quietsky.agent.model)."""
+
+    own_features: int = 5
+    """ownship features per aircraft (F; a rho-conditioned policy's last one is its rho)"""
+    intruder_features: int = 3
+    """features per intruder row (G)"""
+    hidden: int = 256
+    """encoder and attention width"""
+    trunk: int = 512
+    """width of the two shared trunk layers"""
+    leaky_slope: float = 0.2
+    """negative slope of the LeakyReLU activations"""
+    num_actions: int = 3
+    """commands per aircraft: descend, hold, climb"""
+    rho_knots: tuple[float, ...] = ()
+    """per-rho heads of a rho-conditioned policy: their rho knots, increasing; (): one head"""
+
+    def __post_init__(self) -> None:
+        for name in ("own_features", "intruder_features", "hidden", "trunk", "num_actions"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+        object.__setattr__(self, "rho_knots", check_knots(self.rho_knots))
+
+
+def check_knots(knots) -> tuple[float, ...]:
+    """``knots`` as a tuple of floats, strictly increasing (a ConfigError otherwise); ``()``
+    or two or more values."""
+    k = tuple(float(v) for v in knots)
+    if len(k) == 1 or any(b <= a for a, b in zip(k, k[1:])):
+        raise ConfigError(f"rho_knots must be two or more increasing values, got {knots!r}")
+    return k
 
 
 @dataclass(frozen=True)
 class PPOConfig:
-    hidden: int = 64  # model encoder / attention width
-    trunk: int = 128  # model trunk width
+    """PPO hyper-parameters, the model's widths, evaluation and checkpoint intervals."""
+
+    #: the allowed values of the fields that have a fixed set
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {
+        "value_loss": VALUE_LOSSES,
+        "norm_adv_by": NORM_ADV_SCOPES,
+    }
+
+    hidden: int = 64
+    """model encoder and attention width"""
+    trunk: int = 128
+    """model trunk width"""
     num_envs: int = 16
-    rollout_steps: int = 32  # decision steps per env per update
+    """envs simulated side by side in each rollout"""
+    rollout_steps: int = 32
+    """decision steps per env per update"""
     learning_rate: float = 5e-4
+    """Adam learning rate"""
     adam_eps: float = 1e-5
+    """Adam epsilon"""
     anneal_lr: bool = False
+    """decay the learning rate linearly to 0 over the budget's updates (with an updates
+    budget)"""
     gamma: float = 0.99
+    """discount factor per decision step"""
     gae_lambda: float = 0.95
+    """GAE lambda"""
     epochs: int = 4
-    minibatch_size: int = 4096  # samples (aircraft transitions) per gradient step
+    """passes over each rollout"""
+    minibatch_size: int = 4096
+    """samples (aircraft transitions) per gradient step"""
     clip_coef: float = 0.2
+    """PPO clipping of the probability ratio"""
     vf_coef: float = 0.5
-    value_loss: str = "mse"  # "mse" | "huber" (delta 1)
+    """weight of the value loss"""
+    value_loss: str = "mse"
+    """value loss: mse or huber (delta 1)"""
     ent_coef: float = 0.01
+    """weight of the entropy bonus"""
     max_grad_norm: float | None = 0.5
+    """gradient-norm clipping; None: none"""
     norm_adv: bool = True
-    # where advantages are normalised: "minibatch" (each minibatch) or "env" (each env's
-    # samples of the rollout, once per update: in a rho-conditioned run every env has its own
-    # rho, so each rho's advantages get the same scale instead of the noisiest rho's)
+    """normalise advantages"""
     norm_adv_by: str = "minibatch"
-    # a rho-conditioned policy's per-rho heads (model.py): their rho knots, () = one head
+    """where advantages are normalised: minibatch (each minibatch) or env (each env's samples
+    of the rollout, once per update: in a rho-conditioned run every env has its own rho, so each
+    rho's advantages get the same scale instead of the noisiest rho's)"""
     rho_knots: tuple[float, ...] = ()
-    eval_every: int = 10  # updates between evaluations
+    """a rho-conditioned policy's per-rho heads (model.py): their rho knots, increasing; () (none
+    on the command line): one head"""
+    eval_every: int = 10
+    """updates between evaluations"""
     eval_episodes: int = 4
+    """episodes of each evaluation"""
     eval_greedy: bool = True
-    checkpoint_every: int = 5  # updates between last.pt checkpoints
-    num_threads: int = 2  # torch CPU threads of the optimisation (fixed, for determinism)
+    """evaluations fly the most likely valid command instead of a sample"""
+    checkpoint_every: int = 5
+    """updates between last.pt checkpoints"""
+    num_threads: int = 2
+    """torch CPU threads of the optimisation (fixed: part of the run's configuration, one
+    thread count gives one result)"""
 
     def __post_init__(self) -> None:
         ints = (
@@ -68,7 +138,7 @@ class PPOConfig:
                 f"norm_adv_by must be one of {', '.join(NORM_ADV_SCOPES)}, got {self.norm_adv_by!r}"
             )
         object.__setattr__(self, "rho_knots", check_knots(self.rho_knots))
-        if self.value_loss not in ("mse", "huber"):
+        if self.value_loss not in VALUE_LOSSES:
             raise ConfigError(f"value_loss must be 'mse' or 'huber', got {self.value_loss!r}")
         for name in ("gamma", "gae_lambda"):
             if not 0.0 <= getattr(self, name) <= 1.0:
@@ -116,8 +186,11 @@ PPO_PRESETS: dict[str, PPOConfig] = {
 @dataclass(frozen=True)
 class TrainConfig:
     env: EnvConfig = field(default_factory=EnvConfig)
+    """the training env"""
     ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO hyper-parameters"""
     seed: int = 0
+    """random seed: one seed gives one result"""
 
     def to_dict(self) -> dict:
         return {
@@ -181,6 +254,7 @@ def conditioned_env(
         vals = tuple(float(v) for v in rho_values)
         extra = {"rho_input": True, "rho_values": vals}
     else:
+        assert rho_range is not None
         vals = tuple(float(v) for v in rho_range)
         extra = {"rho_input": True, "rho_range": vals}
     return 0.5 * (min(vals) + max(vals)), extra
@@ -196,6 +270,7 @@ def default_knots(env: EnvConfig) -> tuple[float, ...]:
     if env.rho_values is not None:
         knots = tuple(sorted(set(env.rho_values)))
     else:
+        assert env.rho_range is not None
         lo, hi = env.rho_range
         knots = tuple(lo + (hi - lo) * k / (RANGE_KNOTS - 1) for k in range(RANGE_KNOTS))
     return knots if len(set(knots)) > 1 else ()
@@ -206,8 +281,11 @@ class Budget:
     """When to stop: the first of total updates, total env steps, or training minutes."""
 
     updates: int | None = None
+    """total PPO updates"""
     env_steps: int | None = None
+    """total env steps (4 s x envs)"""
     minutes: float | None = None
+    """training wall-clock minutes (at least one update always runs)"""
 
     def __post_init__(self) -> None:
         if self.updates is None and self.env_steps is None and self.minutes is None:

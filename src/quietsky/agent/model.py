@@ -33,39 +33,10 @@ masked out of the softmax (score -inf), and an aircraft with no intruder gets a 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from torch import nn
 
-from quietsky.errors import ConfigError
-
-
-@dataclass(frozen=True)
-class ModelConfig:
-    own_features: int = 5
-    intruder_features: int = 3
-    hidden: int = 256  # encoder and attention width
-    trunk: int = 512  # width of the two shared trunk layers
-    leaky_slope: float = 0.2
-    num_actions: int = 3
-    rho_knots: tuple[float, ...] = ()  # per-rho heads of a rho-conditioned policy (increasing)
-
-    def __post_init__(self) -> None:
-        for name in ("own_features", "intruder_features", "hidden", "trunk", "num_actions"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
-        object.__setattr__(self, "rho_knots", check_knots(self.rho_knots))
-
-
-def check_knots(knots) -> tuple[float, ...]:
-    """``knots`` as a tuple of floats, strictly increasing (a ConfigError otherwise); ``()``
-    or two or more values."""
-    k = tuple(float(v) for v in knots)
-    if len(k) == 1 or any(b <= a for a, b in zip(k, k[1:])):
-        raise ConfigError(f"rho_knots must be two or more increasing values, got {knots!r}")
-    return k
+from quietsky.agent.config import ModelConfig, check_knots  # noqa: F401 (re-exported)
 
 
 def hat_weights(rho: torch.Tensor, knots: torch.Tensor) -> torch.Tensor:
@@ -82,6 +53,8 @@ def hat_weights(rho: torch.Tensor, knots: torch.Tensor) -> torch.Tensor:
 
 
 class D2MAVA(nn.Module):
+    knots: torch.Tensor  # a buffer, registered when config.rho_knots is not empty
+
     def __init__(self, config: ModelConfig | None = None) -> None:
         super().__init__()
         c = self.config = config or ModelConfig()
@@ -136,4 +109,5 @@ class D2MAVA(nn.Module):
 
 
 def count_parameters(model: nn.Module) -> int:
+    """Number of scalar weights of ``model`` (all parameters, trainable or not)."""
     return sum(p.numel() for p in model.parameters())

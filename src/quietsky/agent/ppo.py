@@ -49,10 +49,13 @@ import torch
 from quietsky.agent.checkpoint import (
     CheckpointError,
     arrays_to_tensors,
+    check_resume,
+    check_snapshot_every,
     load_checkpoint,
     rng_state,
     save_checkpoint,
     set_rng_state,
+    snapshot,
     tensors_to_arrays,
 )
 from quietsky.agent.config import (
@@ -67,8 +70,6 @@ from quietsky.agent.losses import gae, normalise_per_env, ppo_loss
 from quietsky.agent.model import D2MAVA
 from quietsky.agent.rollout import collect_rollout, optimise
 from quietsky.env.vector import VectorEnv
-from quietsky.errors import ConfigError
-from quietsky.io import atomic_write_bytes
 
 #: configuration and losses live in quietsky.agent.config and .losses; imported from here too
 __all__ = [
@@ -211,7 +212,7 @@ def train(
     last_path = out / "last.pt"
     if resume and last_path.exists():
         ck = load_checkpoint(last_path)
-        _check_resume(ck, cfg, last_path, scenario_sha, allow_scenario_change)
+        check_resume(ck, cfg, last_path, scenario_sha, allow_scenario_change)
         model.load_state_dict(ck["model"])
         optimizer.load_state_dict(ck["optimizer"])
         set_rng_state(rng, ck["rng"]["numpy"])
@@ -321,7 +322,7 @@ def train(
                 )
             row["eval"] = ev
         if snapshot_every and prog.update % snapshot_every == 0:
-            _snapshot(out, prog.update)
+            snapshot(out, prog.update)
         if on_update is not None:
             on_update(row)
         if prog.update % ppo.checkpoint_every == 0 or is_last:
@@ -356,56 +357,6 @@ def train(
     )
 
 
-def check_snapshot_every(snapshot_every: int | None, eval_every: int) -> None:
-    if snapshot_every is None:
-        return
-    ok = isinstance(snapshot_every, int) and not isinstance(snapshot_every, bool)
-    if not ok or snapshot_every < 1 or snapshot_every % eval_every:
-        raise ConfigError(
-            f"snapshot_every must be a positive multiple of the preset's eval_every "
-            f"({eval_every}), got {snapshot_every!r}"
-        )
-
-
-def snapshot_path(out: Path, update: int) -> Path:
-    return Path(out) / "snapshots" / f"best-u{update:06d}.pt"
-
-
-def _snapshot(out: Path, update: int) -> None:
-    best = out / "best.pt"
-    if best.exists():
-        atomic_write_bytes(snapshot_path(out, update), best.read_bytes())
-
-
 def _explained_variance(v: np.ndarray, r: np.ndarray) -> float:
     var = float(np.var(r)) if r.size else 0.0
     return float(1.0 - np.var(r - v) / var) if var > 0 else float("nan")
-
-
-def _check_resume(
-    ck: dict, cfg: TrainConfig, path: Path, scenario_sha: str, allow_scenario_change: bool
-) -> None:
-    if ck.get("kind") != "train":
-        raise CheckpointError(f"{path}: a {ck.get('kind')!r} checkpoint cannot be resumed")
-    saved_sha = ck.get("scenario_sha256")
-    if saved_sha is not None and saved_sha != scenario_sha and not allow_scenario_change:
-        raise CheckpointError(
-            f"{path}: the scenario {cfg.env.scenario!r} changed since this run was checkpointed "
-            f"(content SHA-256 {saved_sha[:12]}... then, {scenario_sha[:12]}... now); resuming "
-            "would mix two scenarios in one policy. Restore the scenario, train into another "
-            "--out, or pass --allow-scenario-change"
-        )
-    saved = TrainConfig.from_dict(ck["config"])
-    if saved != cfg:
-        diff = [
-            f"{part}.{k}: checkpoint {a!r}, now {b!r}"
-            for part in ("env", "ppo")
-            for k, a in dataclasses.asdict(getattr(saved, part)).items()
-            if (b := dataclasses.asdict(getattr(cfg, part))[k]) != a
-        ]
-        if saved.seed != cfg.seed:
-            diff.append(f"seed: checkpoint {saved.seed}, now {cfg.seed}")
-        raise CheckpointError(
-            f"{path}: the run's configuration differs from the checkpoint's ({'; '.join(diff)}); "
-            "resume with the same arguments or use another --out"
-        )

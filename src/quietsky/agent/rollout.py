@@ -28,6 +28,8 @@ def observation_tensors(obs: Observation, idx: np.ndarray, device) -> tuple[torc
 
 
 def sample_actions(logits: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """One action per row of ``logits`` [N, actions], drawn from their softmax with ``generator``;
+    [N] int64."""
     probs = torch.softmax(logits, dim=-1)
     return torch.multinomial(probs, 1, generator=generator).squeeze(1)
 
@@ -49,7 +51,9 @@ class Rollout:
     seconds: float
 
 
-def collect_rollout(env, model, obs, generator, cfg: TrainConfig, dev) -> tuple[Rollout, object]:
+def collect_rollout(
+    env, model, obs, generator, cfg: TrainConfig, dev
+) -> tuple[Rollout, Observation]:
     """Run ``rollout_steps`` steps of ``env`` from ``obs`` with the sampled policy; returns the
     rollout and the observation it ends on."""
     ppo = cfg.ppo

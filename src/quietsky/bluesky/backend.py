@@ -1,6 +1,6 @@
 """The BlueSky backend: BlueSky flies the aircraft, quietsky does everything else.
 
-:class:`BlueSkySimulator` is a :class:`~quietsky.sim.core.Simulator` whose motion comes from a
+:class:`BlueSkyMotion` is the motion model (:mod:`quietsky.sim.backends`) whose motion comes from a
 headless BlueSky: at take-off an aircraft of the scenario's type is created on the ground at
 its first waypoint (speed 0) with its remaining waypoints (LNAV on, VNAV off), a selected
 altitude of the lowest layer, the scenario's vertical speed (also its envelope) and the cruise
@@ -32,14 +32,11 @@ from quietsky.sim.motion import StepMotion
 from quietsky.units import KT_TO_MPS
 
 
-class BlueSkySimulator(Simulator):
-    def __init__(
-        self,
-        net,
-        num_envs: int = 1,
-        config: SimConfig | None = None,
-        neighbour_radius_m: float | None = None,
-    ) -> None:
+class BlueSkyMotion:
+    """A :class:`~quietsky.sim.backends.MotionModel` that lets BlueSky fly the aircraft (one
+    simulation per process)."""
+
+    def __init__(self, net, num_envs: int = 1, config: SimConfig | None = None) -> None:
         if num_envs != 1:
             raise BlueSkyError(
                 f"BlueSky runs one simulation per process; num_envs must be 1, got {num_envs} "
@@ -59,26 +56,29 @@ class BlueSkySimulator(Simulator):
             )
         self.bsess.in_use = True
         self._pushed = np.full(net.num_aircraft, np.nan)  # selected altitude sent, per slot
-        super().__init__(net, 1, cfg, neighbour_radius_m)
 
     def close(self) -> None:
         self.bsess.reset()
         self.bsess.in_use = False
 
     # -- hooks ------------------------------------------------------------------------------------
-    def _ids(self, slots: np.ndarray) -> list[str]:
-        return [self.net.ac_ids[k] for k in self.state.ac[0, slots]]
+    @staticmethod
+    def _ids(sim: Simulator, slots: np.ndarray) -> list[str]:
+        return [sim.net.ac_ids[k] for k in sim.state.ac[0, slots]]
 
-    def _on_reset(self, envs: np.ndarray) -> None:
+    def on_reset(self, sim: Simulator, envs: np.ndarray) -> None:
         self.bsess.reset()
         self._pushed[:] = np.nan
 
-    def _on_takeoffs(self, e: np.ndarray, a: np.ndarray) -> None:
-        net, st = self.net, self.state
+    def on_arrivals(self, sim: Simulator, e: np.ndarray, a: np.ndarray) -> None:
+        pass
+
+    def on_takeoffs(self, sim: Simulator, e: np.ndarray, a: np.ndarray) -> None:
+        net, st = sim.net, sim.state
         proj = net.projection
-        ids = self._ids(a)
+        ids = self._ids(sim, a)
         routes = st.route[0, a]
-        north = self.config.takeoff == "north"
+        north = sim.config.takeoff == "north"
         lats, lons, hdgs, rlat, rlon = [], [], [], [], []
         for r in routes:
             g0, n = net.route_leg_first[r], net.route_n_legs[r]
@@ -110,12 +110,12 @@ class BlueSkySimulator(Simulator):
             self.bsess.bs.traf.swlnav[self.bsess.indices(ids)] = False
 
     # -- motion -----------------------------------------------------------------------------------
-    def _move(self, act: np.ndarray, hi: int) -> StepMotion:
-        st, net, cfg = self.state, self.net, self.config
+    def move(self, sim: Simulator, act: np.ndarray, hi: int) -> StepMotion:
+        st, net, cfg = sim.state, sim.net, sim.config
         S, dt = cfg.substeps, cfg.dt_s
         traf = self.bsess.bs.traf
         slots = np.flatnonzero(act[0])
-        ids = self._ids(slots)
+        ids = self._ids(sim, slots)
         n = slots.size
         tgt = st.target_alt_m[0, slots]
         change = tgt != self._pushed[slots]
@@ -127,7 +127,7 @@ class BlueSkySimulator(Simulator):
             )
             self._pushed[slots[change]] = tgt[change]
         route = st.route[0, slots]
-        limit = net.route_length_m[route] - self.goal_m
+        limit = net.route_length_m[route] - sim.goal_m
         g0 = net.route_leg_first[route]
         n_legs = net.route_n_legs[route]
         north = st.north_step[0, slots]
@@ -167,8 +167,8 @@ class BlueSkySimulator(Simulator):
                 traf.swlnav[idx] = True
                 # the reference passes its spawn waypoint now, so the first link's end gets
                 # the anticipation distance of the speed reached (BlueSky computed it at rest)
-                r = turn_radius_m(traf.tas[idx], self.tan_bank)
-                traf.actwp.turndist[idx] = r * self.antic_factor[g0[keep]]
+                r = turn_radius_m(traf.tas[idx], sim.tan_bank)
+                traf.actwp.turndist[idx] = r * sim.antic_factor[g0[keep]]
         E, W = act.shape
         cols = np.arange(n)
 
@@ -222,3 +222,12 @@ class BlueSkySimulator(Simulator):
             x_prof_m=prof["x"],
             y_prof_m=prof["y"],
         )
+
+
+def BlueSkySimulator(
+    net, num_envs: int = 1, config: SimConfig | None = None, neighbour_radius_m=None
+) -> Simulator:
+    """A :class:`~quietsky.sim.core.Simulator` whose motion BlueSky computes."""
+    return Simulator(
+        net, num_envs, config, neighbour_radius_m, motion=BlueSkyMotion(net, num_envs, config)
+    )

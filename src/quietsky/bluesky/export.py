@@ -28,6 +28,8 @@ def _time(t_s: float) -> str:
 
 
 def scenario_lines(net, trajectory=None) -> list[str]:
+    """The lines of the BlueSky scenario file of ``net`` (the commands of the module doc); with
+    ``trajectory``, a recorded episode, its take-off times and level changes."""
     sc = net.scenario
     perf = sc.performance
     vs_fpm = perf.max_vertical_speed_mps / 0.3048 * 60.0

@@ -35,6 +35,8 @@ class BlueSkyError(QuietskyError, RuntimeError):
 
 
 def require_bluesky():
+    """The ``bluesky`` module (imported with its warnings and prints captured); a
+    :class:`BlueSkyError` naming the extra to install when it is missing."""
     try:
         with captured("BlueSky"):  # its import warns (RTree) and prints
             import bluesky

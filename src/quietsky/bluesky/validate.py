@@ -20,8 +20,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from quietsky.compose import record_episode
 from quietsky.env.vector import EnvConfig
-from quietsky.viz.trajectory import Trajectory, record_episode
+from quietsky.viz.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,9 @@ class Row:
 
 
 def altitude_rmse(a: Trajectory, b: Trajectory) -> float:
+    """RMSE (m) of the altitudes of every (decision step, aircraft) both trajectories have
+    airborne; nan when they share none."""
+
     def key(t):
         return {(int(s), int(k)): z for s, k, z, f in zip(t.step, t.ac, t.alt_m, t.airborne) if f}
 
@@ -87,7 +91,7 @@ def comparison_rows(runs: list[dict], timing: str = "default") -> tuple[list[Row
         "paper_median_noise_increase_db",
         *layers,
     )
-    per_ep = {k: ([], []) for k in keys}
+    per_ep: dict[str, tuple[list[float], list[float]]] = {k: ([], []) for k in keys}
     for run in runs:
         (tq, rq), (tb, rb) = run["builtin"], run["bluesky"]
         fq = np.array(rq["aircraft"]["flight_time_s"], dtype=float)
@@ -187,6 +191,8 @@ def comparison_rows(runs: list[dict], timing: str = "default") -> tuple[list[Row
 
 
 def format_rows(rows: list[Row]) -> str:
+    """The comparison rows as an aligned text table (quantity, both values, difference,
+    tolerance, ok)."""
     head = ("quantity", "built-in", "BlueSky", "difference", "tolerance", "ok")
     table = [head] + [
         (

@@ -5,10 +5,14 @@ which every error a user can cause derives from, or an argparse error) is one li
 ...`` on stderr and exit status 2; Ctrl-C is exit 130 and SIGTERM exit 143, both after the
 same clean-up (worker processes stopped, locks released); only bugs show a traceback.
 
-Modules: ``parser`` (every subcommand's options and types), ``args`` (bounded types, output
-path checks), ``tables`` (printed tables), and one module per group of commands: ``run``
-(simulate, evaluate, train), ``study`` (sweep, plot, reproduce, pretrained), ``viz`` (replay,
-noise-map, export, validate-sim), ``bench``, ``scenario``.
+Modules: ``parser`` (every subcommand's options and types; ``parser_runs``, ``parser_study``,
+``parser_tools`` hold the groups'), ``fields`` (options generated from the config dataclasses'
+fields, help text from their docstrings), ``args`` (bounded types), ``outputs`` (output path
+checks, progress bars), ``tables`` (printed tables), and one module per group of commands:
+``run`` (simulate, evaluate, plan), ``train`` (train, from a
+:class:`quietsky.commands.train.RunConfig`), ``study`` (sweep, curve, plot, pretrained),
+``reproduce``, ``viz`` (replay, noise-map, export, validate-sim), ``bench`` (``bench_scale``:
+bench scale), ``scenario``.
 """
 
 from __future__ import annotations

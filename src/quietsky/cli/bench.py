@@ -6,33 +6,32 @@ from pathlib import Path
 
 from quietsky import __version__
 from quietsky.cli.args import CliError
+from quietsky.commands import kit as K
 
 
 def cmd_bench(args) -> int:
     from quietsky.bench import bench
     from quietsky.provenance import machine
 
-    envs = args.envs
-    kinds = ("sim", "env") if args.bench_command == "env" else ("sim",)
-    substeps = getattr(args, "substeps", 4)
-    if getattr(args, "vs_bluesky", False):
-        return _bench_vs_bluesky(args, envs, substeps)
-    what = "simulator and full env step" if len(kinds) == 2 else "simulator"
+    cfg = K.BenchConfig.from_args(args)
+    if cfg.vs_bluesky:
+        return _bench_vs_bluesky(cfg)
+    what = "simulator and full env step" if len(cfg.kinds) == 2 else "simulator"
     print(
-        f"quietsky {__version__} · {what} throughput · {args.scenario} · always-climb · "
-        f"{substeps} substeps"
+        f"quietsky {__version__} · {what} throughput · {cfg.scenario} · always-climb · "
+        f"{cfg.substeps} substeps"
     )
     print(f"machine: {machine()}")
-    both = args.kernel == "both"
+    both = cfg.kernel == "both"
     print(
         f"{'what':>4}  {'num_envs':>8}  {'kernel':>6}  {'aircraft-steps/s':>16}  "
         f"{'episodes':>8}  {'seconds':>7}  {'peak RSS MB':>11}" + ("  vs numpy" if both else "")
     )
-    for kind in kinds:
-        for n in envs:  # with both: the reference, then the kernels, back to back
+    for kind in cfg.kinds:
+        for n in cfg.envs:  # with both: the reference, then the kernels, back to back
             rows = [
-                bench(kind, args.scenario, (n,), args.min_seconds, substeps, k)[0]
-                for k in (("numpy", "numba") if both else (args.kernel,))
+                bench(kind, cfg.scenario, (n,), cfg.min_seconds, cfg.substeps, k)[0]
+                for k in (("numpy", "numba") if both else (cfg.kernel,))
             ]
             for r in rows:
                 ratio = f"  {r['rate'] / rows[0]['rate']:>7.2f}x" if both else ""
@@ -43,20 +42,21 @@ def cmd_bench(args) -> int:
     return 0
 
 
-def _bench_vs_bluesky(args, envs, substeps) -> int:
+def _bench_vs_bluesky(cfg: K.BenchConfig) -> int:
     from quietsky.bench import bench
     from quietsky.bluesky.session import require_bluesky
     from quietsky.provenance import machine
 
     require_bluesky()
     print(
-        f"quietsky {__version__} · built-in vs BlueSky · {args.scenario} · always-climb · "
-        f"{substeps} substeps · BlueSky one env (one simulation per process)"
+        f"quietsky {__version__} · built-in vs BlueSky · {cfg.scenario} · always-climb · "
+        f"{cfg.substeps} substeps · BlueSky one env (one simulation per process)"
     )
     print(f"machine: {machine()}")
     res = {}
-    for kind, n in (("sim", 1), ("bluesky-sim", 1), ("env", max(envs)), ("bluesky-env", 1)):
-        (r,) = bench(kind, args.scenario, (n,), args.min_seconds, substeps)
+    top = max(cfg.envs)
+    for kind, n in (("sim", 1), ("bluesky-sim", 1), ("env", top), ("bluesky-env", 1)):
+        (r,) = bench(kind, cfg.scenario, (n,), cfg.min_seconds, cfg.substeps)
         res[kind] = r
         print(
             f"{kind:>12}  num_envs {n:>3}  {r['rate']:>12,.0f} aircraft-steps/s  "
@@ -64,28 +64,24 @@ def _bench_vs_bluesky(args, envs, substeps) -> int:
         )
     print(f"ratio, simulator at one env: {res['sim']['rate'] / res['bluesky-sim']['rate']:.1f}x")
     print(
-        f"ratio, env step (built-in at {max(envs)} envs vs BlueSky): "
+        f"ratio, env step (built-in at {top} envs vs BlueSky): "
         f"{res['env']['rate'] / res['bluesky-env']['rate']:.1f}x"
     )
     return 0
 
 
 def cmd_bench_eval(args) -> int:
-    from quietsky.bench import EVAL_PRESETS, bench_eval
-    from quietsky.cli.args import CliError
+    from quietsky.bench import bench_eval
     from quietsky.provenance import machine
 
-    presets = tuple(x.strip() for x in args.presets.split(",") if x.strip())
-    bad = [p for p in presets if p not in EVAL_PRESETS]
-    if bad or not presets:
-        raise CliError(f"--presets {args.presets!r}: expected names from {', '.join(EVAL_PRESETS)}")
+    cfg = K.BenchEvalConfig.from_args(args)
     rows = bench_eval(
-        presets, args.scenario, args.envs, min_seconds=args.min_seconds, load=args.load
+        cfg.presets, cfg.scenario, cfg.envs, min_seconds=cfg.min_seconds, load=cfg.load
     )
     print(
         f"quietsky {__version__} · learned-policy evaluation (sampled, untrained model) · "
-        f"{args.scenario} · aircraft-steps/s"
-        + (f" · {args.load} busy process(es) running meanwhile" if args.load else "")
+        f"{cfg.scenario} · aircraft-steps/s"
+        + (f" · {cfg.load} busy process(es) running meanwhile" if cfg.load else "")
     )
     print(f"machine: {machine()}")
     print(
@@ -93,8 +89,8 @@ def cmd_bench_eval(args) -> int:
         f"{'auto threads':>12}  {'auto / all cores':>16}"
     )
     by = {(r["preset"], r["num_envs"], r["threads"]): r for r in rows}
-    for preset in presets:
-        for n in args.envs:
+    for preset in cfg.presets:
+        for n in cfg.envs:
             one, full, auto = (by[(preset, n, t)] for t in ("1", "default", "auto"))
             used = "/".join(str(t) for t in auto["threads_used"])
             print(
@@ -105,20 +101,18 @@ def cmd_bench_eval(args) -> int:
 
 
 def cmd_bench_noise(args) -> int:
-    from quietsky.network import build_network
-    from quietsky.policies import make_policy
+    from quietsky.compose import load_network, record_episode, resolve_policy
     from quietsky.provenance import machine
-    from quietsky.scenario import load_scenario
     from quietsky.viz.noise_map import compute_grid
-    from quietsky.viz.trajectory import record_episode
 
-    net = build_network(load_scenario(args.scenario))
-    traj, _ = record_episode(net, make_policy("always-climb", net), 0, None, "always-climb")
-    grid = compute_grid(traj, net, args.grid_m)
+    cfg = K.BenchNoiseConfig.from_args(args)
+    net = load_network(cfg.scenario)
+    traj, _ = record_episode(net, resolve_policy("always-climb", net), 0, None, "always-climb")
+    grid = compute_grid(traj, net, cfg.grid_m)
     n = grid.leq_db.size * grid.flights
     print(
-        f"quietsky {__version__} · noise map · {args.scenario} · always-climb · "
-        f"{args.grid_m:g} m grid"
+        f"quietsky {__version__} · noise map · {cfg.scenario} · always-climb · "
+        f"{cfg.grid_m:g} m grid"
     )
     print(f"machine: {machine()}")
     print(
@@ -134,9 +128,10 @@ def cmd_bench_train(args) -> int:
     from quietsky.agent.ppo import PPO_PRESETS, Budget, make_train_config, train
     from quietsky.provenance import machine
 
+    cfg = K.BenchTrainConfig.from_args(args)
     print(
-        f"quietsky {__version__} · training throughput · {args.scenario} · rho 0.5 · "
-        f"{args.updates} updates per preset (the first excluded from the means)"
+        f"quietsky {__version__} · training throughput · {cfg.scenario} · rho 0.5 · "
+        f"{cfg.updates} updates per preset (the first excluded from the means)"
     )
     print(f"machine: {machine()}")
     print(
@@ -144,9 +139,9 @@ def cmd_bench_train(args) -> int:
         f"{'samples/update':>14}"
     )
     for name in PPO_PRESETS:
-        cfg = make_train_config(0.5, name, 0, scenario=args.scenario)
+        train_cfg = make_train_config(0.5, name, 0, scenario=cfg.scenario)
         with tempfile.TemporaryDirectory() as tmp:
-            res = train(cfg, tmp, Budget(updates=args.updates))
+            res = train(train_cfg, tmp, Budget(updates=cfg.updates))
         h = res.history
         per_update = [b["transitions"] - a["transitions"] for a, b in zip(h, h[1:])]
         rows = h[1:] or h
@@ -159,16 +154,17 @@ def cmd_bench_train(args) -> int:
 
 def cmd_bench_soak(args) -> int:
     from quietsky.bench import bench_soak, growth_kb_per_episode
-    from quietsky.experiments.resolve import learned_policy_path
+    from quietsky.compose import learned_policy_path
     from quietsky.provenance import machine
     from quietsky.scenario import load_scenario
 
-    load_scenario(args.scenario)  # bad arguments fail before the first phase, not after it
-    if not Path(learned_policy_path(args.policy)).is_file():
-        raise CliError(f"--policy {args.policy}: no such checkpoint file")
+    cfg = K.BenchSoakConfig.from_args(args)
+    load_scenario(cfg.scenario)  # bad arguments fail before the first phase, not after it
+    if not Path(learned_policy_path(cfg.policy)).is_file():
+        raise CliError(f"--policy {cfg.policy}: no such checkpoint file")
     print(
-        f"quietsky {__version__} · soak · {args.scenario} · {args.simulate:,} episodes of "
-        f"random, then {args.learned:,} of {args.policy} (sampled), {args.num_envs} envs"
+        f"quietsky {__version__} · soak · {cfg.scenario} · {cfg.simulate:,} episodes of "
+        f"random, then {cfg.learned:,} of {cfg.policy} (sampled), {cfg.num_envs} envs"
     )
     print(f"machine: {machine()}")
     print(f"{'phase':>8}  {'episodes':>8}  {'RSS MB':>8}  {'Python objects':>14}")
@@ -179,7 +175,7 @@ def cmd_bench_soak(args) -> int:
         )
 
     res = bench_soak(
-        args.scenario, args.simulate, args.learned, args.policy, args.num_envs, on_block=show
+        cfg.scenario, cfg.simulate, cfg.learned, cfg.policy, cfg.num_envs, on_block=show
     )
     st = res["start"]
     print(f"start: RSS {st['rss_mb']:.1f} MB, {st['objects']:,} Python objects")
@@ -191,53 +187,6 @@ def cmd_bench_soak(args) -> int:
             f"growth {_kb(first)} KB/episode in the first half, {_kb(second)} in the second; "
             f"Python objects {objs:+,} from the first block to the last"
         )
-    return 0
-
-
-def cmd_bench_scale(args) -> int:
-    from quietsky.bench import bench_scale
-    from quietsky.cli.args import out_dir
-    from quietsky.experiments.scaling import (
-        SCALE_LEVELS,
-        fit_exponent,
-        physics_checks,
-        plot_scale,
-        scale_markdown,
-    )
-    from quietsky.io import atomic_write_json, atomic_write_text
-    from quietsky.provenance import machine
-
-    out = out_dir(args.out) if args.out else None
-    levels = args.levels or SCALE_LEVELS
-    print(
-        f"quietsky {__version__} · city scale · generated cities (seed {args.seed}) · one env · "
-        "always-climb · full env step (sim, observations, rewards, metrics), one episode each"
-    )
-    print(f"machine: {machine()}")
-    rows = bench_scale(levels, seed=args.seed)
-    exponent = fit_exponent([r["mean_airborne"] for r in rows], [r["s_per_step"] for r in rows])
-    physics = None if args.no_physics else physics_checks()
-    text = scale_markdown(rows, exponent, physics)
-    print(text)
-    if out is not None:
-        cols = list(rows[0])
-        csv = (
-            ",".join(cols)
-            + "\n"
-            + "".join(
-                ",".join(f"{r[c]:.6g}" if isinstance(r[c], float) else str(r[c]) for c in cols)
-                + "\n"
-                for r in rows
-            )
-        )
-        atomic_write_text(out / "scale.csv", csv)
-        atomic_write_json(
-            out / "scale.json",
-            {"machine": machine(), "rows": rows, "exponent": exponent, "physics": physics},
-        )
-        atomic_write_text(out / "scale.md", text + "\n")
-        plot_scale(rows, exponent, out)
-        print(f"written to {out}/ (scale.csv, scale.json, scale.md, scale.png, scale.svg)")
     return 0
 
 

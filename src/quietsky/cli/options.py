@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 
 from quietsky.cli import args as A
+from quietsky.cli.fields import add_fields
+from quietsky.env.config import EnvConfig
 
 UPDATES = A.int_in(1, 10**9)
 
@@ -47,33 +49,34 @@ def scale_levels(text: str) -> tuple[tuple[float, int], ...]:
 
 
 def dcb_options(p, rolling: bool = True) -> None:
-    p.add_argument(
-        "--dcb",
-        type=A.float_in(0.0, 3600.0, lo_open=False),
-        default=None,
-        metavar="HEADWAY_S",
-        help="ground-delay demand-capacity balancing before the episode: minimum headway in "
-        "seconds between planned passages at every node (vertiports and link crossings; "
-        "default: off)",
-    )
-    p.add_argument(
-        "--dcb-node",
-        type=A.dcb_node,
-        action="append",
-        metavar="NAME=S",
-        help="DCB headway of some nodes instead: NAME is vertiports, crossings or a vertiport "
-        "id; repeatable (default: --dcb everywhere)",
-    )
-    if not rolling:
-        return
-    p.add_argument(
-        "--dcb-replan",
-        type=A.float_in(0.0, 86_400.0),
-        default=None,
-        metavar="S",
-        help="rolling DCB: every S seconds, re-plan the flights not yet created around where "
-        "the traffic is (default: the static plan only)",
-    )
+    """``--dcb``, ``--dcb-node`` and (``rolling``) ``--dcb-replan``: the env's DCB fields
+    (:func:`quietsky.cli.args.dcb_env`); not given, the policy's own env decides."""
+    flags = {"dcb_headway_s": "--dcb", "dcb_nodes": "--dcb-node"}
+    overrides = {
+        "dcb_headway_s": dict(
+            type=A.float_in(0.0, 3600.0, lo_open=False),
+            default=None,
+            metavar="HEADWAY_S",
+            default_text="off",
+        ),
+        "dcb_nodes": dict(
+            type=A.dcb_node,
+            action="append",
+            default=None,
+            metavar="NAME=S",
+            more="; repeatable",
+            default_text="--dcb everywhere",
+        ),
+    }
+    if rolling:
+        flags["dcb_replan_s"] = "--dcb-replan"
+        overrides["dcb_replan_s"] = dict(
+            type=A.float_in(0.0, 86_400.0),
+            default=None,
+            metavar="S",
+            default_text="0",
+        )
+    add_fields(p, EnvConfig, flags, **overrides)
 
 
 def allow_change(p) -> None:

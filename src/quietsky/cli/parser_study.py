@@ -4,29 +4,38 @@ studies."""
 from __future__ import annotations
 
 from quietsky.cli import args as A
-from quietsky.cli import study
+from quietsky.cli import reproduce, study
+from quietsky.cli.fields import add_alias, add_fields, field_default
 from quietsky.cli.options import UPDATES, WORKERS, allow_change, dcb_options
+from quietsky.experiments.sweep.config import SweepConfig
 from quietsky.limits import MAX_EPISODES, MAX_SEEDS
 
 
 def _sweep_args(p) -> None:
     dcb_options(p)
-    p.add_argument("--preset", default="fast", help="PPO preset (default fast)")
-    p.add_argument("--env-preset", default="default")
-    p.add_argument("--scenario", default="south-austin")
-    p.add_argument("--updates", type=UPDATES, default=250, help="PPO updates per (rho, seed)")
-    p.add_argument(
-        "--episodes",
-        type=A.int_in(1, MAX_EPISODES),
-        default=100,
-        help="evaluation episodes per policy (default 100)",
+    add_fields(
+        p,
+        SweepConfig,
+        {
+            "preset": "--preset",
+            "env_preset": "--env-preset",
+            "scenario": "--scenario",
+            "train_updates": "--updates",
+            "eval_episodes": "--episodes",
+        },
+        train_updates=dict(type=UPDATES),
+        eval_episodes=dict(type=A.int_in(1, MAX_EPISODES)),
     )
 
 
-def _backend_args(p) -> None:
+def _executor_args(p) -> None:
     p.add_argument(
-        "--backend", choices=["local", "ray"], default="local", help="local (processes) or ray"
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="who runs the cells: local (processes on this machine) or ray (a Ray cluster)",
     )
+    add_alias(p, "--executor", "--backend")
     p.add_argument("--workers", type=WORKERS, help="local: processes (default: CPU count)")
     p.add_argument("--address", help="ray: cluster address (default: a local instance)")
     allow_change(p)
@@ -37,53 +46,31 @@ def add_study_commands(sub) -> None:
     sw = sub.add_parser(
         "sweep", help="train and evaluate one policy per (rho, seed), and the baselines"
     )
-    sw.add_argument(
-        "--rho",
-        default="0:1:0.1",
-        help="start:stop:step (stop included) or a comma list (default 0:1:0.1)",
-    )
-    sw.add_argument(
-        "--seeds",
-        type=A.int_in(1, MAX_SEEDS),
-        help="training seeds per rho (default 3; 1 with --pretrained)",
-    )
-    sw.add_argument(
-        "--conditioned",
-        action="store_true",
-        help="also one rho-conditioned policy per seed (rho uniform on the grid's range), "
-        "evaluated at every rho of the grid on the same episodes",
-    )
-    sw.add_argument(
-        "--conditioned-rhos",
-        type=A.rho_list,
-        help="the comma list each rho-conditioned policy draws its training rho from, a value "
-        "given twice drawn twice as often (default: uniform on the grid's range)",
-    )
-    sw.add_argument(
-        "--conditioned-updates",
-        type=UPDATES,
-        help="PPO updates of each rho-conditioned policy (default: --updates)",
-    )
-    sw.add_argument(
-        "--snapshot-every",
-        type=A.int_in(1, 10**9),
-        help="keep each cell's best.pt every N updates (a multiple of the preset's evaluation "
-        "interval, 10 for fast) for `quietsky curve`",
-    )
-    sw.add_argument(
-        "--energy-weights",
-        type=A.weight_list,
-        default=(0.0,),
-        metavar="W[,W...]",
-        help="the energy axis of a 2-D weight grid: one cell per (rho, w_E) with rho + w_E <= "
-        "1 (the separation weight is the rest; default 0: no energy term)",
-    )
-    sw.add_argument(
-        "--energy-term",
-        choices=["power", "per-climb"],
-        default="power",
-        help="power: battery energy above level flight; per-climb: the fixed penalty of 0.05 "
-        "per climb (energy weights 0.05), at every rho (default power)",
+    add_fields(
+        sw,
+        SweepConfig,
+        {
+            "rhos": "--rho",
+            "seeds": "--seeds",
+            "conditioned": "--conditioned",
+            "conditioned_rhos": "--conditioned-rhos",
+            "conditioned_updates": "--conditioned-updates",
+            "snapshot_every": "--snapshot-every",
+            "energy_weights": "--energy-weights",
+            "energy_term": "--energy-term",
+        },
+        rhos=dict(
+            type=None, default="0:1:0.1", more=": start:stop:step (stop included) or a comma list"
+        ),
+        seeds=dict(
+            type=A.int_in(1, MAX_SEEDS),
+            default=None,
+            default_text=f"{field_default(SweepConfig, 'seeds')}; 1 with --pretrained",
+        ),
+        conditioned_rhos=dict(type=A.rho_list),
+        conditioned_updates=dict(type=UPDATES, default_text="--updates"),
+        snapshot_every=dict(type=A.int_in(1, 10**9)),
+        energy_weights=dict(type=A.weight_list, metavar="W[,W...]"),
     )
     sw.add_argument(
         "--pretrained",
@@ -92,7 +79,7 @@ def add_study_commands(sub) -> None:
     )
     _sweep_args(sw)
     sw.add_argument("--out", help="sweep directory (default runs/sweep-<preset>)")
-    _backend_args(sw)
+    _executor_args(sw)
     sw.set_defaults(func=study.cmd_sweep)
 
     pl = sub.add_parser("plot", help="the trade-off figures of a sweep (PNG and SVG)")
@@ -158,8 +145,8 @@ def add_study_commands(sub) -> None:
         "--out",
         help="study directory (default runs/reproduce[-quick|-pretrained|-front|-beyond])",
     )
-    _backend_args(rp)
-    rp.set_defaults(func=study.cmd_reproduce)
+    _executor_args(rp)
+    rp.set_defaults(func=reproduce.cmd_reproduce)
 
     pt = sub.add_parser("pretrained", help="the policies shipped with the package")
     pts = pt.add_subparsers(dest="pretrained_command", required=True)

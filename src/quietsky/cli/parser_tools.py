@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from quietsky.cli import args as A
-from quietsky.cli import bench, viz
+from quietsky.cli import bench, bench_scale, viz
+from quietsky.cli.fields import add_fields
 from quietsky.cli.options import GRID_M, MIN_SECONDS, int_list, scale_levels
+from quietsky.env.config import EnvConfig
+from quietsky.sim.config import SimConfig
 
 
 def add_viz_commands(sub) -> None:
@@ -48,8 +51,7 @@ def add_viz_commands(sub) -> None:
     )
     vs.add_argument("--episodes", type=A.int_in(1, 10_000), default=1)
     vs.add_argument("--seed", type=A.seed, default=0)
-    vs.add_argument("--scenario", default="south-austin")
-    vs.add_argument("--timing", choices=["default", "paper"], default="default")
+    add_fields(vs, EnvConfig, ["scenario", "timing"])
     vs.set_defaults(func=viz.cmd_validate_sim)
 
     ex = sub.add_parser("export", help="export a scenario or a recorded episode to another tool")
@@ -116,11 +118,11 @@ def add_bench_commands(sub) -> None:
                 action="store_true",
                 help="also BlueSky (quietsky[bluesky]) in the same run, and ratios",
             )
-            b.add_argument(
-                "--substeps",
-                type=A.int_in(1, 1000),
-                default=4,
-                help="physics substeps (default 4; the env uses its default timing)",
+            add_fields(
+                b,
+                SimConfig,
+                ["substeps"],
+                substeps=dict(type=A.int_in(1, 1000), more="; bench env uses the env's timing"),
             )
         b.set_defaults(func=bench.cmd_bench)
     be = bs.add_parser(
@@ -163,7 +165,7 @@ def add_bench_commands(sub) -> None:
         "--no-physics", action="store_true", help="skip the LOS and noise scaling checks"
     )
     bsc.add_argument("--out", default=None, help="directory for scale.csv, scale.json, scale.png")
-    bsc.set_defaults(func=bench.cmd_bench_scale)
+    bsc.set_defaults(func=bench_scale.cmd_bench_scale)
     bt = bs.add_parser("train", help="training throughput of both presets (rollout vs update)")
     bt.add_argument("--scenario", default="south-austin")
     bt.add_argument("--updates", type=A.int_in(1, 10_000), default=4)

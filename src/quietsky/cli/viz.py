@@ -5,18 +5,25 @@ from __future__ import annotations
 from pathlib import Path
 
 from quietsky.cli import args as A
+from quietsky.commands.tools import (
+    EpisodeSource,
+    ExportBlueskyConfig,
+    ExportTrajectoryConfig,
+    NoiseMapConfig,
+    ReplayConfig,
+    ValidateSimConfig,
+)
 
 
 def _load_trajectory(path: str, scenario: str | None):
     """A saved trajectory and the network it was recorded on (checked by content hash)."""
-    from quietsky.network import build_network
-    from quietsky.scenario import load_scenario
+    from quietsky.compose import load_network
     from quietsky.viz.trajectory import Trajectory
 
     traj = Trajectory.load(path)
     source = traj.meta["scenario_source"]
     name = scenario or (traj.meta["scenario"] if source.startswith("<") else source)
-    net = build_network(load_scenario(name))
+    net = load_network(name)
     if traj.meta["scenario_sha256"] != net.scenario.content_hash():
         raise A.CliError(
             f"{path} was recorded on another scenario than {name} (content hashes differ)"
@@ -24,20 +31,21 @@ def _load_trajectory(path: str, scenario: str | None):
     return traj, net
 
 
-def _trajectory(args, policy_name: str | None, traj_path: str | None, out_path: Path | None):
-    """Record an episode of ``policy_name`` (saved to ``out_path``) or load ``traj_path``."""
-    if traj_path:
-        return _load_trajectory(traj_path, args.scenario)
-    from quietsky.experiments.resolve import resolve_run
+def _trajectory(src: EpisodeSource, out_path: Path | None):
+    """Record an episode of ``src.policy`` (saved to ``out_path``) or load ``src.trajectory``."""
+    if src.trajectory:
+        return _load_trajectory(src.trajectory, src.scenario)
+    from quietsky.compose import resolve_run
 
-    run = resolve_run(policy_name, args.scenario, args.greedy, threads=args.threads)
-    return _record(args, run, out_path), run.net
+    assert src.policy is not None  # an EpisodeSource has a policy or a trajectory
+    run = resolve_run(src.policy, src.scenario, src.greedy, threads=src.threads)
+    return _record(src.seed, run, out_path), run.net
 
 
-def _record(args, run, out_path: Path | None):
-    from quietsky.viz.trajectory import record_episode
+def _record(seed: int, run, out_path: Path | None):
+    from quietsky.compose import record_episode
 
-    traj, _ = record_episode(run.net, run.policy, args.seed, run.env_config, run.label)
+    traj, _ = record_episode(run.net, run.policy, seed, run.env_config, run.label)
     if out_path is not None:
         traj.save(out_path)
     return traj
@@ -46,26 +54,17 @@ def _record(args, run, out_path: Path | None):
 def cmd_replay(args) -> int:
     from quietsky.viz.replay import render_gif, render_html
 
-    if not args.policy and not args.trajectory:
-        raise A.CliError("give --policy to record an episode, or --trajectory to render one")
-    if args.policy and args.trajectory:
-        raise A.CliError(
-            "--policy records a new episode, --trajectory renders a saved one; choose one"
-        )
-    out = Path(args.out)
-    stem = out.with_suffix("") if out.suffix in (".html", ".gif", ".npz") else out
-    if stem.name.endswith(".traj"):
-        stem = stem.with_name(stem.name[: -len(".traj")])
-    A.out_file(stem.with_name(stem.name + ".html"))
-    traj_path = stem.with_name(stem.name + ".traj.npz")
-    with A.progress(3 - bool(args.no_gif), "stage", "replay", args.quiet) as bar:
-        traj, net = _trajectory(args, args.policy, args.trajectory, traj_path)
+    cfg = ReplayConfig.from_args(args)
+    A.out_file(cfg.path(".html"))
+    traj_path = cfg.path(".traj.npz")
+    with A.progress(2 + cfg.gif, "stage", "replay", cfg.quiet) as bar:
+        traj, net = _trajectory(cfg.source, traj_path)
         bar.update(1, "episode")
-        written = [] if args.trajectory else [traj_path]
-        written.append(render_html(traj, net, stem.with_name(stem.name + ".html")))
+        written = [] if cfg.source.trajectory else [traj_path]
+        written.append(render_html(traj, net, cfg.path(".html")))
         bar.update(1, "html")
-        if not args.no_gif:
-            written.append(render_gif(traj, net, stem.with_name(stem.name + ".gif")))
+        if cfg.gif:
+            written.append(render_gif(traj, net, cfg.path(".gif")))
             bar.update(1, "gif")
     n_los = len(set(zip(traj.los_i.tolist(), traj.los_j.tolist())))
     print(
@@ -79,39 +78,35 @@ def cmd_replay(args) -> int:
 
 
 def cmd_noise_map(args) -> int:
-    from quietsky.experiments.resolve import resolve_run
+    from quietsky.compose import resolve_run
     from quietsky.viz.noise_map import check_grid_budget, noise_map
 
-    if not args.policy and not args.trajectory:
-        raise A.CliError("give --policy to record an episode, or --trajectory to map a saved one")
-    if args.policy and args.trajectory:
-        raise A.CliError("give --policy or --trajectory, not both")
-    if args.compare and args.compare_trajectory:
-        raise A.CliError("give --compare or --compare-trajectory, not both")
-    out = A.out_dir(args.out)
-    if args.trajectory:
-        traj, net = _load_trajectory(args.trajectory, args.scenario)
-        check_grid_budget(net, args.grid_m, max(1, net.num_aircraft))
+    cfg = NoiseMapConfig.from_args(args)
+    src = cfg.source
+    out = A.out_dir(cfg.out)
+    if src.trajectory:
+        traj, net = _load_trajectory(src.trajectory, src.scenario)
+        check_grid_budget(net, cfg.grid_m, max(1, net.num_aircraft))
         run = None
     else:
-        run = resolve_run(args.policy, args.scenario, args.greedy, threads=args.threads)
+        assert src.policy is not None  # an EpisodeSource has a policy or a trajectory
+        run = resolve_run(src.policy, src.scenario, src.greedy, threads=src.threads)
         net = run.net
-        check_grid_budget(net, args.grid_m, max(1, net.num_aircraft))  # before recording
-    two = bool(args.compare or args.compare_trajectory)
-    with A.progress(2 + two, "stage", "noise-map", args.quiet) as bar:
+        check_grid_budget(net, cfg.grid_m, max(1, net.num_aircraft))  # before recording
+    with A.progress(2 + cfg.two, "stage", "noise-map", cfg.quiet) as bar:
         if run is not None:
-            traj = _record(args, run, out / "episode.traj.npz")
+            traj = _record(src.seed, run, out / "episode.traj.npz")
         bar.update(1, "episode")
         other = None
         here = net.scenario.name if net.scenario.source.startswith("<") else net.scenario.source
-        if args.compare_trajectory:  # the second map must be of the same network
-            other, _ = _load_trajectory(args.compare_trajectory, here)
-        elif args.compare:
-            cmp_run = resolve_run(args.compare, here, args.greedy, threads=args.threads)
-            other = _record(args, cmp_run, out / "episode_compare.traj.npz")
-        if two:
+        if cfg.compare_trajectory:  # the second map must be of the same network
+            other, _ = _load_trajectory(cfg.compare_trajectory, here)
+        elif cfg.compare:
+            cmp_run = resolve_run(cfg.compare, here, src.greedy, threads=src.threads)
+            other = _record(src.seed, cmp_run, out / "episode_compare.traj.npz")
+        if cfg.two:
             bar.update(1, "second episode")
-        summary = noise_map(traj, net, out, args.grid_m, other)
+        summary = noise_map(traj, net, out, cfg.grid_m, other)
         bar.update(1, "maps")
     m = summary["map"]
     print(
@@ -135,31 +130,31 @@ def cmd_noise_map(args) -> int:
 def cmd_validate_sim(args) -> int:
     from quietsky.bluesky.session import require_bluesky
     from quietsky.bluesky.validate import compare_episode, comparison_rows, format_rows
-    from quietsky.experiments.resolve import resolve_run
-    from quietsky.experiments.simulate import episode_seeds
+    from quietsky.compose import episode_seeds, resolve_run
 
+    cfg = ValidateSimConfig.from_args(args)
     require_bluesky()
     all_ok = True
-    names = args.policy or ["always-climb", "layer-by-route"]
     tables = []  # printed after the progress bar is gone
-    with A.progress(len(names) * args.episodes, "episode", "validate-sim", args.quiet) as bar:
-        for name in names:
+    total = len(cfg.policies) * cfg.episodes
+    with A.progress(total, "episode", "validate-sim", cfg.quiet) as bar:
+        for name in cfg.policies:
             # a learned policy flies greedily: both backends then take the same decisions
-            run = resolve_run(name, args.scenario, greedy=True, timing=args.timing)
-            env_config = run.env_config.with_(timing=args.timing)
+            run = resolve_run(name, cfg.scenario, greedy=True, timing=cfg.timing)
+            env_config = run.env_config.with_(timing=cfg.timing)
 
             def factory(name=name):
-                return resolve_run(name, args.scenario, greedy=True, timing=args.timing).policy
+                return resolve_run(name, cfg.scenario, greedy=True, timing=cfg.timing).policy
 
             runs = []
-            for seed in episode_seeds(args.seed, args.episodes):
+            for seed in episode_seeds(cfg.seed, cfg.episodes):
                 runs.append(compare_episode(run.net, factory, seed, env_config, run.label))
                 bar.update(1, name)
-            rows, ok = comparison_rows(runs, args.timing)
+            rows, ok = comparison_rows(runs, cfg.timing)
             all_ok &= ok
             tables.append(
-                f"validate-sim · {run.net.scenario.name} · {run.label} · {args.episodes} "
-                f"episode(s) · {args.timing} timing\n{format_rows(rows)}\n"
+                f"validate-sim · {run.net.scenario.name} · {run.label} · {cfg.episodes} "
+                f"episode(s) · {cfg.timing} timing\n{format_rows(rows)}\n"
                 f"  {'all within tolerance' if ok else 'OUTSIDE TOLERANCE'}\n"
             )
     print("\n".join(tables))
@@ -168,14 +163,14 @@ def cmd_validate_sim(args) -> int:
 
 def cmd_export(args) -> int:
     from quietsky.bluesky.export import export_scenario
-    from quietsky.network import build_network
-    from quietsky.scenario import load_scenario
+    from quietsky.compose import load_network
 
-    out = A.out_file(args.out)
-    if args.trajectory:
-        traj, net = _load_trajectory(args.trajectory, args.scenario)
+    cfg = ExportBlueskyConfig.from_args(args)
+    out = A.out_file(cfg.out)
+    if cfg.trajectory:
+        traj, net = _load_trajectory(cfg.trajectory, cfg.scenario)
     else:
-        traj, net = None, build_network(load_scenario(args.scenario))
+        traj, net = None, load_network(cfg.scenario)
     path = export_scenario(net, out, traj)
     n = sum(1 for line in path.read_text().splitlines() if ">CRE " in line)
     print(
@@ -189,16 +184,12 @@ def cmd_export_trajectory(args) -> int:
     from quietsky.gis import write_trajectory
     from quietsky.viz.trajectory import Trajectory
 
-    fmt = args.format or {".csv": "csv", ".geojson": "geojson", ".json": "geojson"}.get(
-        Path(args.out).suffix.lower()
-    )
-    if fmt is None:
-        raise A.CliError(f"--out {args.out}: give --format csv|geojson, or a .csv or .geojson name")
-    out = A.out_file(args.out)
-    traj = Trajectory.load(args.trajectory)
-    path = write_trajectory(traj, out, fmt)
+    cfg = ExportTrajectoryConfig.from_args(args)
+    out = A.out_file(cfg.out)
+    traj = Trajectory.load(cfg.trajectory)
+    path = write_trajectory(traj, out, cfg.format)
     fly = traj.airborne
-    rows = f"{traj.step.size} rows, " if fmt == "csv" else ""
+    rows = f"{traj.step.size} rows, " if cfg.format == "csv" else ""
     print(
         f"wrote {path}: {len(set(traj.ac[fly].tolist()))} aircraft, {rows}{int(fly.sum())} "
         f"airborne samples every {traj.dt_s:g} s ({traj.meta['policy']} on "

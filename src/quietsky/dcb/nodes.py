@@ -53,7 +53,7 @@ def segment_nodes(net, chunk: int = 256):
     not per route leg (routes share them)."""
     c, radius = network_nodes(net)  # [M, 2], [M]
     A, B = net.seg_start_xy_m, net.seg_end_xy_m
-    out = ([], [], [], [])
+    out: tuple[list[np.ndarray], ...] = ([], [], [], [])
     for lo in range(0, len(A), chunk):
         a, b = A[lo : lo + chunk, None], B[lo : lo + chunk, None]  # [g, 1, 2]
         ab = b - a

@@ -33,7 +33,11 @@ def node_headway_array(headway_s, n_nodes: int) -> np.ndarray:
     return h.copy()
 
 
-def _inputs(sched_s, ptr, node, offset_s, headway_s, earliest_s, fixed_node, fixed_t):
+def _inputs(
+    sched_s, ptr, node, offset_s, headway_s, earliest_s, fixed_node, fixed_t
+) -> tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray
+]:
     sched = np.asarray(sched_s, dtype=np.float64)
     node = np.asarray(node, dtype=np.int64)
     fixed_node = np.zeros(0, np.int64) if fixed_node is None else np.asarray(fixed_node, np.int64)

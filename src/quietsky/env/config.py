@@ -5,6 +5,7 @@ check."""
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import ClassVar
 
 from quietsky.dcb import check_dcb_nodes
 from quietsky.env.observation import (
@@ -13,63 +14,105 @@ from quietsky.env.observation import (
     PREVIOUS_ACTION_MODES,
     ObservationConfig,
 )
-from quietsky.env.reward import REWARD_VARIANTS, SEPARATION_TERMS, check_energy_weights
+from quietsky.env.reward import (
+    ENERGY_TERMS,
+    REWARD_VARIANTS,
+    SEPARATION_TERMS,
+    check_energy_weights,
+)
 from quietsky.errors import ConfigError, UnknownArgumentError
 from quietsky.sim.config import SIM_PRESETS, SimConfig
 
 MASKED_ACTION_MODES = ("hold", "error")
 BACKENDS = ("builtin", "bluesky")
 
+#: the fields of EnvConfig with a fixed set of values (checked in ``__post_init__``)
+ENV_CHOICES: dict[str, tuple[str, ...]] = {
+    "reward": REWARD_VARIANTS,
+    "masked_actions": MASKED_ACTION_MODES,
+    "timing": tuple(SIM_PRESETS),
+    "intruder_mode": INTRUDER_MODES,
+    "obs_features": tuple(FEATURE_SETS),
+    "separation_term": SEPARATION_TERMS,
+    "previous_action": PREVIOUS_ACTION_MODES,
+    "backend": BACKENDS,
+}
+
 
 @dataclass(frozen=True)
 class EnvConfig:
-    scenario: str = "south-austin"  # built-in name or path
-    rho: float = 0.5  # noise weight in [0, 1]: 0 separation only, 1 noise only
-    num_intruders: int = 16  # K intruder rows
-    intruder_mode: str = "all"  # "all" | "paper"
-    reward: str = "default"  # "default" | "paper"
-    previous_action: str = "sent"  # "sent" | "effective"
-    masked_actions: str = "hold"  # "hold" | "error"
-    timing: str = "default"  # "default" | "paper"
-    # |dz| below which another aircraft counts in n_same; None: the scenario's LOS distance,
-    # capped at its layer spacing (South Austin: 150 m)
+    """Every argument of the env; each field's docstring is its one description (the command
+    line's help text comes from it, :mod:`quietsky.cli.fields`)."""
+
+    #: the allowed values of the fields that have a fixed set
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {**ENV_CHOICES, "energy_term": ENERGY_TERMS}
+
+    scenario: str = "south-austin"
+    """built-in name (south-austin, lakeside) or path to a scenario .toml"""
+    rho: float = 0.5
+    """noise weight in [0, 1]: 0 separation only, 1 noise only"""
+    num_intruders: int = 16
+    """K, the intruder rows of each observation (the nearest aircraft within 2.5 km)"""
+    intruder_mode: str = "all"
+    """which aircraft are intruders: all (every one in range) or paper (the reference's
+    filter)"""
+    reward: str = "default"
+    """reward variant: default, or paper (the reference's reward exactly)"""
+    previous_action: str = "sent"
+    """the previous action an observation shows: sent (the command) or effective (what took
+    effect)"""
+    masked_actions: str = "hold"
+    """a masked (ineffective) command: hold (treated as hold, the paper's MDP) or error (a
+    ValueError)"""
+    timing: str = "default"
+    """default: 4 s decisions with 4 x 1 s substeps; paper: one 4 s step (the reference
+    timing)"""
     vertical_threshold_m: float | None = None
-    lambda_sep: float = 0.1  # weight per same-layer neighbour in the separation term
-    max_episode_s: float = 4 * 3600.0  # truncation limit
-    backend: str = "builtin"  # "builtin" | "bluesky" (quietsky[bluesky], one env per process)
-    obs_features: str = "base"  # "base" (the reference's information) | "rich" (observation.py)
-    separation_term: str = "count"  # "count" (n_same, spec 5.3) | "risk" (reward.py)
-    # rho-conditioned policies: the env's rho is an ownship feature; with rho_range each env
-    # draws its rho uniformly from [lo, hi] at every episode start (training), with rho_values
-    # uniformly from the list (a value given twice is drawn twice as often), else uses rho
+    """|dz| below which another aircraft counts in n_same, m; None: the scenario's LOS distance,
+    capped at its layer spacing (South Austin: 150 m)"""
+    lambda_sep: float = 0.1
+    """weight per same-layer neighbour in the separation term"""
+    max_episode_s: float = 4 * 3600.0
+    """episode time limit, s: the aircraft still flying then are truncated"""
+    backend: str = "builtin"
+    """who flies the aircraft: builtin (the built-in simulator) or bluesky (BlueSky,
+    quietsky[bluesky]; one env per process)"""
+    obs_features: str = "base"
+    """observation features: base (the reference's information) or rich (heading, remaining
+    route, hubs, intruder bearing and closure; observation.py)"""
+    separation_term: str = "count"
+    """separation term of the reward: count (n_same, spec 5.3) or risk (predicted closest
+    approach within 60 s below d_LOS; reward.py)"""
     rho_input: bool = False
+    """rho-conditioned policies: the env's rho is an ownship feature"""
     rho_range: tuple[float, float] | None = None
+    """(lo, hi): each env draws its rho uniformly from [lo, hi] at every episode start
+    (training a rho-conditioned policy; needs rho_input); None: every episode uses rho"""
     rho_values: tuple[float, ...] | None = None
-    # energy (reward.py): the weight of the energy term (0: the two-weight reward) and its kind
+    """each env draws its rho uniformly from this list at every episode start, a value given
+    twice drawn twice as often (needs rho_input); None: every episode uses rho"""
     energy_weight: float = 0.0
-    energy_term: str = "power"  # "power" (battery energy above level flight) | "per-climb"
-    # ground-delay DCB before the episode (quietsky.dcb): node headway in s, 0 = off; per-node
-    # overrides ((name, s) pairs: "vertiports", "crossings" or a vertiport id); the rolling
-    # re-plan interval in s (0 = static plan). See SimConfig.
+    """weight of the energy reward term (0: the two-weight reward; rho + weight <= 1, the rest
+    is separation; 0.05 with energy term per-climb)"""
+    energy_term: str = "power"
+    """the energy term (reward.py): power (battery energy above level flight) or per-climb (a
+    fixed 0.05 per climb)"""
     dcb_headway_s: float = 0.0
+    """ground-delay demand-capacity balancing before the episode (quietsky.dcb): minimum
+    headway in seconds between planned passages at every node (vertiports and link crossings);
+    0: off"""
     dcb_nodes: tuple[tuple[str, float], ...] = ()
+    """DCB headways of some nodes instead: (NAME, s) pairs, NAME vertiports, crossings or a
+    vertiport id"""
     dcb_replan_s: float = 0.0
+    """rolling DCB: every this many seconds, re-plan the flights not yet created around where
+    the traffic is; 0: the static plan only"""
 
     def __post_init__(self) -> None:
         rho = self.rho
         if isinstance(rho, bool) or not isinstance(rho, (int, float)) or not 0.0 <= rho <= 1.0:
             raise ConfigError(f"rho must be a number in [0, 1], got {rho!r}")
-        choices = {
-            "reward": REWARD_VARIANTS,
-            "masked_actions": MASKED_ACTION_MODES,
-            "timing": tuple(SIM_PRESETS),
-            "intruder_mode": INTRUDER_MODES,
-            "obs_features": tuple(FEATURE_SETS),
-            "separation_term": SEPARATION_TERMS,
-            "previous_action": PREVIOUS_ACTION_MODES,
-            "backend": BACKENDS,
-        }
-        for name, allowed in choices.items():
+        for name, allowed in ENV_CHOICES.items():
             if getattr(self, name) not in allowed:
                 raise ConfigError(
                     f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}"
@@ -173,6 +216,19 @@ ENV_PRESETS = {
     "risk": EnvConfig(separation_term="risk"),
     "rich-risk": EnvConfig(obs_features="rich", separation_term="risk"),
 }
+
+
+def dcb_overrides(headway_s=None, nodes=None, replan_s=None) -> dict:
+    """The EnvConfig DCB fields of a headway (s), per-node headways and a re-plan interval (s)
+    as options give them; empty when none is given (the policy's own env decides)."""
+    out: dict[str, float | tuple] = {}
+    if headway_s is not None:
+        out["dcb_headway_s"] = float(headway_s)
+    if nodes:
+        out["dcb_nodes"] = tuple(nodes)
+    if replan_s:
+        out["dcb_replan_s"] = float(replan_s)
+    return out
 
 
 def check_horizon(net, config: EnvConfig) -> None:

@@ -120,7 +120,7 @@ def own_rows(
 
 @numba.njit(cache=True)
 def pair_table(fi, fj, d2, dz, present, radius2):
-    """The directed pairs of :func:`quietsky.env.observation.pair_table`: every listed pair
+    """The directed pairs of :func:`quietsky.env.pairs.pair_table`: every listed pair
     closer than ``sqrt(radius2)`` with both ends present, first as (i, j), then as (j, i)."""
     m = fi.size
     n = 0

@@ -161,6 +161,7 @@ class QuietskyParallelEnv(ParallelEnv):
 
     def _obs_of(self, agent: str, s: int | None = None) -> dict:
         o = self._env.obs
+        assert o is not None
         if s is None:
             s = self._slots()[agent]
         return {

@@ -56,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from quietsky import noise
-from quietsky.env.observation import PairTable
+from quietsky.env.pairs import PairTable
 from quietsky.errors import ConfigError
 from quietsky.metrics import paper_gate_ft
 from quietsky.units import M_TO_FT, PAPER_M_TO_FT

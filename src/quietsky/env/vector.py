@@ -76,6 +76,7 @@ release (aircraft on the route polyline with instant heading changes); retired.
 from __future__ import annotations
 
 from dataclasses import fields
+from typing import Any, cast
 
 import numpy as np
 
@@ -95,10 +96,10 @@ from quietsky.env.reward import (
 )
 from quietsky.errors import ConfigError
 from quietsky.metrics import LATER_METRICS, empty_metric_fields
-from quietsky.network import build_network
+from quietsky.network import Network, load_network
 from quietsky.noise import npd_curve
 from quietsky.registry import ALIASES, ENV_ID, REGISTRY
-from quietsky.scenario import load_scenario
+from quietsky.sim.backends import MotionModel, motion_model
 from quietsky.sim.core import Simulator
 from quietsky.sim.state import LATER_STATE_FIELDS
 
@@ -112,25 +113,30 @@ class VectorEnv:
         self,
         config: EnvConfig | None = None,
         num_envs: int = 1,
-        network=None,
+        network: Network | None = None,
         autoreset: bool = True,
+        motion: MotionModel | None = None,
     ) -> None:
-        """``autoreset=False`` leaves a finished env finished (its steps do nothing) until
+        """``network``: the scenario's network (default: ``config.scenario``'s, through the
+        shared cache :func:`quietsky.network.load_network`); ``motion``: the simulator's motion
+        model (default: the one ``config.backend`` names, :mod:`quietsky.sim.backends`);
+        ``autoreset=False`` leaves a finished env finished (its steps do nothing) until
         :meth:`reset`; the PettingZoo adapter uses that."""
         self.config = config or EnvConfig()
         self.autoreset = autoreset
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        self.net = (
-            network if network is not None else build_network(load_scenario(self.config.scenario))
-        )
+        self.net = network if network is not None else load_network(self.config.scenario)
         check_horizon(self.net, self.config)
         sep = self.net.scenario.separation
-        sim_cls = Simulator
-        if self.config.backend == "bluesky":
-            from quietsky.bluesky.backend import BlueSkySimulator as sim_cls
-        self.sim = sim_cls(
-            self.net, num_envs, self.config.sim, neighbour_radius_m=sep.communication_distance_m
+        if motion is None:
+            motion = motion_model(self.config.backend, self.net, num_envs, self.config.sim)
+        self.sim = Simulator(
+            self.net,
+            num_envs,
+            self.config.sim,
+            neighbour_radius_m=sep.communication_distance_m,
+            motion=motion,
         )
         self.num_envs = num_envs
         self.max_aircraft = self.sim.max_aircraft
@@ -196,7 +202,7 @@ class VectorEnv:
         terminated = st.done_now.copy()
         truncated = st.acted & ~st.done_now & st.truncated[:, None]
         obs = self._observe(pairs)
-        infos = {
+        infos: dict[str, Any] = {
             "acted": st.acted.copy(),
             "reward_noise": terms.noise,
             "reward_separation": terms.separation,
@@ -304,9 +310,7 @@ class VectorEnv:
 
     def close(self) -> None:
         """Release the simulator (frees the process's BlueSky for the BlueSky backend)."""
-        close = getattr(self.sim, "close", None)
-        if close is not None:
-            close()
+        self.sim.close()
 
     # -- pieces ---------------------------------------------------------------------------------
     def _draw_rho(self, envs: np.ndarray) -> None:
@@ -316,9 +320,12 @@ class VectorEnv:
         rr, rv = self.config.rho_range, self.config.rho_values
         if rr is None and rv is None:
             return
+        vals = cast(tuple[float, ...], rv)  # not None where rr is None
         for e in np.flatnonzero(envs):
             u = np.random.default_rng([self.seed or 0, int(self.episode[e])]).random()
-            self.rho[e] = rr[0] + (rr[1] - rr[0]) * u if rr is not None else rv[int(u * len(rv))]
+            self.rho[e] = (
+                rr[0] + (rr[1] - rr[0]) * u if rr is not None else vals[int(u * len(vals))]
+            )
 
     def _observe(self, pairs=None) -> Observation:
         rho = self.rho if self.config.rho_input else None

@@ -24,6 +24,8 @@ use; spaces of both are seeded from the reset seed like the base env's.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
@@ -94,7 +96,7 @@ class FixedRoster(ParallelEnv):
 
     @staticmethod
     def _info(active: bool, arrived: bool, inner: dict) -> dict:
-        out = {"active": bool(active), "arrived": bool(arrived)}
+        out: dict[str, bool | int | float] = {"active": bool(active), "arrived": bool(arrived)}
         for key in INFO_KEYS:
             out[key] = inner.get(key, 0)
         out["n_same"] = int(out["n_same"])
@@ -132,8 +134,10 @@ class FixedRoster(ParallelEnv):
 
     def _absent(self, agent: str) -> dict:
         space = self.observation_space(agent)
-        out = {}
+        assert isinstance(space, spaces.Dict)
+        out: dict[str, np.ndarray] = {}
         for key, sub in space.spaces.items():
+            assert sub.shape is not None  # Box, Discrete or MultiBinary
             out[key] = np.zeros(sub.shape, dtype=sub.dtype)
         out["action_mask"] = HOLD_ONLY.copy()
         return out
@@ -163,6 +167,7 @@ class FlatObservation(ParallelEnv):
     def observation_space(self, agent: str) -> spaces.Space:
         def make():
             flat = spaces.flatten_space(self.env.observation_space(agent))
+            assert isinstance(flat, spaces.Box)  # a Dict of Box/Discrete/MultiBinary spaces
             low, high = flat.low.astype(np.float32), flat.high.astype(np.float32)
             return spaces.Box(low, high, dtype=np.float32)
 
@@ -185,6 +190,6 @@ class FlatObservation(ParallelEnv):
 
     def _flat(self, obs: dict) -> dict:
         return {
-            a: spaces.flatten(self.env.observation_space(a), o).astype(np.float32)
+            a: cast(np.ndarray, spaces.flatten(self.env.observation_space(a), o)).astype(np.float32)
             for a, o in obs.items()
         }

@@ -46,17 +46,14 @@ def run_beyond(
 ) -> list[dict]:
     """Run the grid; returns one row per (policy, headway) with ``<metric>_mean`` /
     ``<metric>_ci95``; writes the files of the module doc into ``out``."""
-    from quietsky.experiments.resolve import resolve_run
+    from quietsky.compose import load_network, resolve_run, run_episodes
     from quietsky.experiments.results import summary_of
-    from quietsky.experiments.simulate import run_episodes
     from quietsky.io import atomic_write_text
-    from quietsky.network import build_network
     from quietsky.planning.plan import make_plan, plan_text
-    from quietsky.scenario import load_scenario
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    net = build_network(load_scenario(scenario))
+    net = load_network(scenario)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for policy in policies:
@@ -89,6 +86,8 @@ def run_beyond(
 
 
 def beyond_markdown(rows: list[dict], scenario: str, episodes: int) -> str:
+    """The text of ``beyond.md``: one table row per row of :func:`run_beyond` (policy, DCB headway
+    in s), each metric of :data:`COLUMNS` as mean ± 95 % CI."""
     head = "| policy | DCB headway, s | " + " | ".join(c[1] for c in COLUMNS) + " |"
     lines = [
         f"{scenario}, {episodes} episodes per row (seed 0; learned policies greedy); "
@@ -107,9 +106,11 @@ def beyond_markdown(rows: list[dict], scenario: str, episodes: int) -> str:
 
 
 def plot_beyond(rows: list[dict], out: Path) -> list[Path]:
-    from quietsky.experiments.figures import _plt, _save
+    """``beyond.png`` and ``beyond.svg`` in ``out``: clean LOS events against the clean median noise
+    increase (dB) per policy, the marker size the total DCB delay; returns their paths."""
+    from quietsky.experiments.plotting import pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.8))
     names = list(dict.fromkeys(r["policy"] for r in rows))
     cmap = plt.get_cmap("tab10")
@@ -134,6 +135,6 @@ def plot_beyond(rows: list[dict], out: Path) -> list[Path]:
     ax.set_title("Policies and planners with ground-delay DCB (marker size: total delay)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    paths = _save(fig, Path(out), "beyond")
+    paths = save_figure(fig, Path(out), "beyond")
     plt.close(fig)
     return paths

@@ -23,9 +23,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from quietsky.agent.ppo import snapshot_path
-from quietsky.experiments.cells import (
-    BASELINE_KEYS,
+from quietsky.agent.checkpoint import snapshot_path
+from quietsky.experiments.front import PROTOCOLS, front_of, points_from_rows
+from quietsky.experiments.sweep import (
     Cell,
     SweepConfig,
     SweepError,
@@ -33,7 +33,7 @@ from quietsky.experiments.cells import (
     read_sweep_config,
     recorded_sha,
 )
-from quietsky.experiments.front import PROTOCOLS, front_of, points_from_rows
+from quietsky.experiments.sweep.config import BASELINE_KEYS
 from quietsky.io import (
     atomic_write_csv,
     atomic_write_json,
@@ -78,10 +78,8 @@ def evaluate_snapshot(
     import torch
 
     from quietsky.agent.policy import load_policy
-    from quietsky.experiments.simulate import run_episodes
-    from quietsky.experiments.sweep import _episode_rows
-    from quietsky.network import build_network
-    from quietsky.scenario import load_scenario
+    from quietsky.compose import load_network, run_episodes
+    from quietsky.experiments.sweep.cells import episode_rows
 
     cell, update = task
     torch.set_num_threads(threads)
@@ -100,7 +98,7 @@ def evaluate_snapshot(
         target = dest / name
         if target.exists() and recorded_sha(target) == sha:
             continue
-        net = net or build_network(load_scenario(cfg.scenario))
+        net = net or load_network(cfg.scenario)
         policy, ckpt_cfg = load_policy(snap, greedy=(mode == "greedy"), max_threads=threads)
         env = ckpt_cfg.env.with_(scenario=cfg.scenario)
         if conditioned:
@@ -114,7 +112,7 @@ def evaluate_snapshot(
                 "seed": cell.seed,
                 "update": update,
                 "checkpoint_sha256": sha,
-                "episodes": _episode_rows(recs),
+                "episodes": episode_rows(recs),
             },
         )
     return {"cell": f"{cell.name}@{update}", "status": "done"}
@@ -161,6 +159,7 @@ def curve_rows(
         for protocol in PROTOCOLS:
             f = front_of(points_from_rows(learned + baseline_rows, protocol), protocol)
             hv = f.hv_conditioned if family == "conditioned" else f.hv_learned
+            assert hv is not None  # the conditioned family has a conditioned front
             rows.append(
                 {
                     "update": update,
@@ -218,7 +217,7 @@ def run_curve(
     on_done: Callable[[dict], None] | None = None,
 ) -> dict:
     """Evaluate every snapshot of a sweep and write ``curve.csv`` and the figure."""
-    from quietsky.experiments.backends import run_local
+    from quietsky.experiments.sweep.executors import run_local
 
     out = Path(out_dir)
     cfg, tasks = prepare_curve(out, episodes, modes, updates)
@@ -263,9 +262,11 @@ def curve_markdown(res: dict) -> str:
 
 
 def plot_curve(rows: Sequence[dict], out: Path, title: str) -> list[Path]:
-    from quietsky.experiments.figures import _plt, _save
+    """Hypervolume against updates, one panel per protocol, one line per family; the PNG
+    and SVG paths written under ``out``."""
+    from quietsky.experiments.plotting import pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(PROTOCOLS), figsize=(10, 4), sharey=True)
     for ax, protocol in zip(axes, PROTOCOLS, strict=True):
         for family, style in zip(FAMILIES, ("o-", "s--"), strict=True):
@@ -287,7 +288,7 @@ def plot_curve(rows: Sequence[dict], out: Path, title: str) -> list[Path]:
     axes[0].legend(fontsize=8)
     fig.suptitle(f"Front hypervolume against training: {title}", fontsize=10)
     fig.tight_layout()
-    paths = _save(fig, out, "curve")
+    paths = save_figure(fig, out, "curve")
     plt.close(fig)
     return paths
 

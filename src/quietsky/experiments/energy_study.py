@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -72,7 +73,7 @@ def energy_points(rows: list[dict], protocol: str) -> list[EnergyPoint]:
         "los": f"{protocol}_los_events",
         "top": f"{protocol}_top_layer_fraction",
     }
-    groups: dict[tuple[str, object], list[dict]] = {}
+    groups: dict[tuple[str, str | float], list[dict]] = {}
     for r in rows:
         if str(r["policy"]).startswith("conditioned-"):
             continue
@@ -97,8 +98,8 @@ def energy_points(rows: list[dict], protocol: str) -> list[EnergyPoint]:
 def non_dominated_nd(x: np.ndarray) -> np.ndarray:
     """Mask of the non-dominated rows of ``x`` [n, d] (every column minimised)."""
     x = np.asarray(x, dtype=np.float64)
-    le = (x[None, :, :] <= x[:, None, :]).all(axis=2)  # [i, j]: j <= i everywhere
-    lt = (x[None, :, :] < x[:, None, :]).any(axis=2)
+    le = cast(np.ndarray, (x[None, :, :] <= x[:, None, :]).all(axis=2))  # [i, j]: j <= i everywhere
+    lt = cast(np.ndarray, (x[None, :, :] < x[:, None, :]).any(axis=2))
     return ~(le & lt).any(axis=1)
 
 
@@ -226,13 +227,13 @@ def energy_markdown(rows: list[dict], compare: list[dict] | None = None, label="
 
 def fig_energy_fronts(rows: list[dict], out: Path, plt) -> list[Path]:
     """Three pairwise fronts (noise-energy, noise-LOS, energy-LOS) per protocol."""
-    from quietsky.experiments.figures import _save
+    from quietsky.experiments.plotting import save_figure
 
     pairs = (("noise", "energy"), ("noise", "los"), ("energy", "los"))
     fig, axes = plt.subplots(len(PROTOCOLS), 3, figsize=(13, 7.5))
     for i, protocol in enumerate(PROTOCOLS):
         pts = energy_points(rows, protocol)
-        weights = sorted({p.energy_weight for p in pts if p.learned})
+        weights = sorted(cast(set[float], {p.energy_weight for p in pts if p.learned}))
         cmap = plt.get_cmap("viridis")
         for j, (a, b) in enumerate(pairs):
             ax = axes[i, j]
@@ -240,7 +241,7 @@ def fig_energy_fronts(rows: list[dict], out: Path, plt) -> list[Path]:
             nd = non_dominated_nd(xy)
             for p, (x, y), on in zip(pts, xy, nd):
                 if p.learned:
-                    k = weights.index(p.energy_weight) / max(len(weights) - 1, 1)
+                    k = weights.index(cast(float, p.energy_weight)) / max(len(weights) - 1, 1)
                     marker = "o" if "greedy" in p.policy else "^"
                     ax.errorbar(x, y, xerr=p.ci[a], yerr=p.ci[b], fmt=marker, ms=5,
                                 color=cmap(0.85 * k), mec="k" if on else "none")  # fmt: skip
@@ -268,7 +269,7 @@ def fig_energy_fronts(rows: list[dict], out: Path, plt) -> list[Path]:
                bbox_to_anchor=(0.5, -0.02))  # fmt: skip
     fig.suptitle("noise, energy and LOS: pairwise fronts (circles greedy, triangles sampled)")
     fig.tight_layout(rect=(0, 0.04, 1, 1))
-    paths = _save(fig, out, "energy-fronts")
+    paths = save_figure(fig, out, "energy-fronts")
     plt.close(fig)
     return paths
 

@@ -17,9 +17,18 @@ published figures.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
+from quietsky.experiments.plotting import (
+    clusters,
+    label_point,
+    pyplot,
+    rho_label,
+    right_fifth,
+    save_figure,
+)
 from quietsky.experiments.stats import summarize
 from quietsky.experiments.sweep import SweepResults
 
@@ -38,29 +47,8 @@ _MARKERS = {
 }
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update({"font.size": 9, "axes.titlesize": 10, "figure.dpi": 110})
-    return plt
-
-
-def _save(fig, out: Path, stem: str) -> list[Path]:
-    paths = []
-    for ext in ("png", "svg"):
-        p = out / f"{stem}.{ext}"
-        tmp = out / f".{stem}.{ext}.tmp"
-        fig.savefig(tmp, format=ext, bbox_inches="tight")
-        tmp.replace(p)
-        paths.append(p)
-    return paths
-
-
-def _groups(rows: list[dict]) -> dict[tuple[str, object], list[dict]]:
-    g: dict[tuple[str, object], list[dict]] = {}
+def _groups(rows: list[dict]) -> dict[tuple[str, str | float], list[dict]]:
+    g: dict[tuple[str, str | float], list[dict]] = {}
     for r in rows:
         g.setdefault((r["policy"], r["rho"]), []).append(r)
     return g
@@ -82,6 +70,8 @@ def _layers(rows: list[dict], protocol: str) -> list[str]:
 
 
 def fig_altitude(res: SweepResults, protocol: str, out: Path, plt) -> list[Path]:
+    """Figure 1: the altitude distribution over the layers, one panel per rho, learned
+    policies sampled and greedy; the files written."""
     groups = _groups(res.rows)
     rhos = _rhos(groups, "learned-sampled")
     layers = _layers(res.rows, protocol)
@@ -124,12 +114,14 @@ def fig_altitude(res: SweepResults, protocol: str, out: Path, plt) -> list[Path]
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"Altitude distribution by ρ ({protocol} protocol; mean and 95 % CI)")
     fig.tight_layout()
-    paths = _save(fig, out, f"fig1_altitude_{protocol}")
+    paths = save_figure(fig, out, f"fig1_altitude_{protocol}")
     plt.close(fig)
     return paths
 
 
 def fig_noise_box(res: SweepResults, protocol: str, out: Path, plt) -> list[Path]:
+    """Figure 2: noise increase per zone and episode, one box per rho (whiskers at the
+    extremes); the files written."""
     rhos = _rhos(_groups(res.rows), "learned-sampled")
     key = "clean_increase_energy_db" if protocol == "clean" else "paper_mean_increase_db"
     data = []
@@ -158,33 +150,9 @@ def fig_noise_box(res: SweepResults, protocol: str, out: Path, plt) -> list[Path
     ax.set_title(f"Noise increase per zone and episode ({protocol}: {what})")
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    paths = _save(fig, out, f"fig2_noise_box_{protocol}")
+    paths = save_figure(fig, out, f"fig2_noise_box_{protocol}")
     plt.close(fig)
     return paths
-
-
-def _clusters(xs, ys, tol: float = 0.015) -> list[list[int]]:
-    """Groups of indices whose points coincide within ``tol`` of the data span (label once)."""
-    xs, ys = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
-    sx = max(float(np.ptp(xs)), 1e-9) if xs.size else 1.0
-    sy = max(float(np.ptp(ys)), 1e-9) if ys.size else 1.0
-    groups: list[list[int]] = []
-    for i in range(xs.size):
-        for g in groups:
-            j = g[0]
-            if abs(xs[i] - xs[j]) <= tol * sx and abs(ys[i] - ys[j]) <= tol * sy:
-                g.append(i)
-                break
-        else:
-            groups.append([i])
-    return groups
-
-
-def _rho_label(rhos: list[float]) -> str:
-    rhos = sorted(rhos)
-    if len(rhos) > 2:
-        return f"{rhos[0]:g}–{rhos[-1]:g}"
-    return ", ".join(f"{r:g}" for r in rhos)
 
 
 def _scatter(
@@ -223,11 +191,11 @@ def _scatter(
             )
         else:
             ax.plot(xs, ys, "o-", ms=4, lw=1, color=color, label=pol)
-        right = _right_fifth([_stat(rs, xkey)["mean"] for rs in groups.values()])
-        for g in _clusters(xs, ys):
-            _label(
+        right = right_fifth([_stat(rs, xkey)["mean"] for rs in groups.values()])
+        for g in clusters(xs, ys):
+            label_point(
                 ax,
-                _rho_label([rhos[i] for i in g]),
+                rho_label([rhos[i] for i in g]),
                 xs[g[0]],
                 ys[g[0]],
                 right,
@@ -238,12 +206,12 @@ def _scatter(
     for (pol, rho), rs in groups.items():
         if rho != "":
             continue
-        sx, sy = _stat(rs, xkey), _stat(rs, ykey)
+        bx, by = _stat(rs, xkey), _stat(rs, ykey)
         ax.errorbar(
-            [sx["mean"]],
-            [sy["mean"]],
-            xerr=[sx["ci95"]] if errorbars else None,
-            yerr=[sy["ci95"]] if errorbars else None,
+            [bx["mean"]],
+            [by["mean"]],
+            xerr=[bx["ci95"]] if errorbars else None,
+            yerr=[by["ci95"]] if errorbars else None,
             fmt=_MARKERS.get(pol, "o"),
             color="0.3",
             ms=6,
@@ -256,12 +224,13 @@ def _scatter(
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # never over a point
     fig.tight_layout()
-    paths = _save(fig, out, stem)
+    paths = save_figure(fig, out, stem)
     plt.close(fig)
     return paths
 
 
 def fig_top_vs_noise(res, protocol, out, plt):
+    """Figure 3: top-layer fraction against median noise increase; the files written."""
     return _scatter(
         res,
         protocol,
@@ -276,6 +245,8 @@ def fig_top_vs_noise(res, protocol, out, plt):
 
 
 def fig_los_vs_noise(res, protocol, out, plt):
+    """Figure 4: LOS events per episode against median noise increase, 95 % CI bars; the
+    files written."""
     return _scatter(
         res,
         protocol,
@@ -301,27 +272,6 @@ def pareto_front(points: list[tuple[float, float]]) -> list[int]:
         if not dominated:
             keep.append(i)
     return sorted(keep, key=lambda i: points[i][0])
-
-
-def _label(ax, text: str, x: float, y: float, right_x: float, dy: float = 3, **kw) -> None:
-    """Annotate a point; a point in the right fifth of the data gets its label on its left, so
-    no label runs past the right edge (``dy``: vertical offset, points)."""
-    left = x >= right_x
-    ax.annotate(
-        text,
-        (x, y),
-        textcoords="offset points",
-        xytext=(-5 if left else 4, dy),
-        ha="right" if left else "left",
-        **kw,
-    )
-
-
-def _right_fifth(xs) -> float:
-    xs = np.asarray([x for x in xs if x is not None and np.isfinite(x)], dtype=float)
-    if not xs.size:
-        return np.inf
-    return float(xs.min() + 0.8 * max(np.ptp(xs), 1e-9))
 
 
 def fig_pareto(res: SweepResults, out: Path, plt) -> list[Path]:
@@ -354,17 +304,17 @@ def fig_pareto(res: SweepResults, out: Path, plt) -> list[Path]:
             capsize=2,
             alpha=1.0 if i in front else 0.55,
         )
-    right = _right_fifth([p[0] for p in pts])
+    right = right_fifth([p[0] for p in pts])
     # one label per cluster of coinciding points: baselines by name, learned families by ρ
-    for g in _clusters([p[0] for p in pts], [p[1] for p in pts]):
+    for g in clusters([p[0] for p in pts], [p[1] for p in pts]):
         names = [pols[i] for i in g if rhos[i] is None]
         fams = [pol for pol in _FAMILY_COLORS if any(pols[i] == pol for i in g)]
         for pol in fams:
-            rs = [rhos[i] for i in g if pols[i] == pol]
-            names.append(f"{pol.split('-')[-1]} ρ={_rho_label(rs)}")
+            fam_rhos = cast(list[float], [rhos[i] for i in g if pols[i] == pol])
+            names.append(f"{pol.split('-')[-1]} ρ={rho_label(fam_rhos)}")
         on_front = any(i in front for i in g)
         x, y = pts[g[0]]
-        _label(ax, ", ".join(names), x, y, right, fontsize=6.5, alpha=1.0 if on_front else 0.7)
+        label_point(ax, ", ".join(names), x, y, right, fontsize=6.5, alpha=1.0 if on_front else 0.7)
     fx = [pts[i][0] for i in front]
     fy = [pts[i][1] for i in front]
     ax.step(fx, fy, where="post", color="tab:red", lw=1)
@@ -387,7 +337,7 @@ def fig_pareto(res: SweepResults, out: Path, plt) -> list[Path]:
     # outside the axes: it never covers a point
     ax.legend(handles=handles, fontsize=6.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
-    paths = _save(fig, out, "fig5_pareto")
+    paths = save_figure(fig, out, "fig5_pareto")
     plt.close(fig)
     return paths
 
@@ -399,7 +349,7 @@ def plot_all(results: str | Path | SweepResults, out_dir: str | Path) -> list[Pa
     res = results if isinstance(results, SweepResults) else SweepResults.load(results)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    plt = _plt()
+    plt = pyplot()
     paths: list[Path] = []
     if any(r["policy"] == "learned-sampled" for r in res.rows):  # the per-rho figures
         for protocol in PROTOCOLS:

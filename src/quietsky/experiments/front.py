@@ -44,12 +44,14 @@ class Point:
 def non_dominated(xy: np.ndarray) -> np.ndarray:
     """Mask of the non-dominated rows of ``xy`` [n, 2] (both minimised); duplicates all stay."""
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    le = (xy[None, :, 0] <= xy[:, None, 0]) & (xy[None, :, 1] <= xy[:, None, 1])
-    lt = (xy[None, :, 0] < xy[:, None, 0]) | (xy[None, :, 1] < xy[:, None, 1])
+    le: np.ndarray = (xy[None, :, 0] <= xy[:, None, 0]) & (xy[None, :, 1] <= xy[:, None, 1])
+    lt: np.ndarray = (xy[None, :, 0] < xy[:, None, 0]) | (xy[None, :, 1] < xy[:, None, 1])
     return ~(le & lt).any(axis=1)  # row i is dominated when some j is <= on both and < on one
 
 
-def normalise(xy: np.ndarray, noise_lo: float, noise_hi: float, los_hi: float) -> np.ndarray:
+def normalise(
+    xy: np.ndarray | Sequence[tuple[float, float]], noise_lo: float, noise_hi: float, los_hi: float
+) -> np.ndarray:
     """Scale noise to [0, 1] between ``noise_lo`` and ``noise_hi`` and LOS by ``los_hi``."""
     xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     if not (noise_hi > noise_lo and los_hi > 0):
@@ -109,7 +111,7 @@ class Front:
 
 def points_from_rows(rows: Sequence[dict], protocol: str) -> list[Point]:
     """One :class:`Point` per (policy, ρ) group of sweep result rows."""
-    groups: dict[tuple[str, object], list[dict]] = {}
+    groups: dict[tuple[str, str | float], list[dict]] = {}
     for r in rows:
         groups.setdefault((r["policy"], r["rho"]), []).append(r)
     out = []

@@ -7,9 +7,8 @@ import json
 from pathlib import Path
 
 from quietsky.errors import ConfigError
-from quietsky.experiments.cells import read_sweep_config
 from quietsky.experiments.stats import summarize
-from quietsky.experiments.sweep import Cell, SweepConfig, rho_text
+from quietsky.experiments.sweep import Cell, SweepConfig, read_sweep_config, rho_text
 from quietsky.experiments.train import EVAL_KEYS
 from quietsky.io import (
     atomic_write_bytes,
@@ -140,6 +139,7 @@ def rerecord_pretrained(src: Path, cfg: SweepConfig, dest: Path) -> dict:
 def rho_span(env: dict) -> list[float]:
     """[lo, hi] of the rho values a conditioned run's env (as in its config.json) trained on."""
     vals = env.get("rho_range") or env.get("rho_values")
+    assert vals is not None  # a conditioned run trained on a range or a list
     return [min(vals), max(vals)]
 
 

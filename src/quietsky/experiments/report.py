@@ -83,6 +83,7 @@ def rankdata(x: np.ndarray) -> np.ndarray:
 
 
 def spearman(x, y) -> float:
+    """Spearman rank correlation of ``x`` and ``y`` (nan when either is constant)."""
     rx, ry = rankdata(x), rankdata(y)
     if np.std(rx) == 0 or np.std(ry) == 0:
         return float("nan")
@@ -97,6 +98,10 @@ class Check:
 
 
 def trend_checks(res: SweepResults, policy: str = "learned-sampled") -> list[Check]:
+    """The report's trade-off checks over the cells of ``policy``, in both protocols: the
+    top-layer fraction rises with rho and the median noise increase falls (Spearman over the
+    cells), and LOS at the largest rho exceeds LOS at the smallest beyond both 95 % CIs (empty
+    when the sweep has no such cells)."""
     cells: dict[tuple[float, float], list[dict]] = {}
     for r in res.rows:
         if r["policy"] == policy and r["rho"] != "":
@@ -143,7 +148,9 @@ def trend_checks(res: SweepResults, policy: str = "learned-sampled") -> list[Che
 
 
 def summary_table(res: SweepResults) -> str:
-    groups: dict[tuple[str, object], list[dict]] = {}
+    """The report's Markdown summary table: per policy and rho, mean LOS, median noise,
+    top-layer fraction and minimum separation in both protocols."""
+    groups: dict[tuple[str, str | float], list[dict]] = {}
     for r in res.rows:
         groups.setdefault((r["policy"], r["rho"]), []).append(r)
     cols = [

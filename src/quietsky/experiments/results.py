@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from quietsky.experiments.simulate import EpisodeRecord
+from quietsky.compose import EpisodeRecord
 from quietsky.experiments.stats import summarize
 from quietsky.io import atomic_write_csv, atomic_write_json
 from quietsky.provenance import git_revision, manifest
@@ -31,6 +31,8 @@ ZONE_FIELDS = (
 
 
 def summary_of(records: Sequence[EpisodeRecord]) -> dict:
+    """Per numeric scalar metric: n, mean, std and 95 % CI over the episodes ``records``
+    (:func:`~quietsky.experiments.stats.summarize`)."""
     keys = [k for k, v in records[0].scalars.items() if not isinstance(v, str)]
     return {k: summarize(float(r.scalars[k]) for r in records) for k in keys}
 

@@ -70,19 +70,20 @@ def physics_checks(
     ``doubling_db`` (per consecutive pair of levels: the median over zones with passages at
     both of the rise in hourly level, scaled to one doubling of the zone's passages).
     """
+    from quietsky.compose import load_network, resolve_policy, run_episodes
     from quietsky.env.vector import EnvConfig
-    from quietsky.experiments.simulate import run_episodes
-    from quietsky.network import build_network
-    from quietsky.policies import make_policy
-    from quietsky.scenario import load_scenario
 
     rows, zones = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for x in traffic:
             path = generated_scenario(vertiports, x, seed, Path(tmp))
-            net = build_network(load_scenario(path))
+            net = load_network(path)
             (rec,) = run_episodes(
-                net, make_policy("hold-lowest", net), 1, seed=0, env_config=EnvConfig(scenario=path)
+                net,
+                resolve_policy("hold-lowest", net),
+                1,
+                seed=0,
+                env_config=EnvConfig(scenario=str(path)),
             )
             events = np.asarray(rec.zones["clean_events"])
             leq = np.asarray(rec.zones["clean_leq_1h_db"])
@@ -133,10 +134,10 @@ def scale_markdown(rows: list[dict], exponent: float, physics: dict | None = Non
         for a, b in zip(rows[:-1], rows[1:]):
             n = (a["mean_airborne"], b["mean_airborne"])
             local.append(f"{fit_exponent(n, (a['s_per_step'], b['s_per_step'])):.2f}")
-        local = ", ".join(local)
+        local_s = ", ".join(local)
         out.append(
             f"Fitted cost per env step ~ (mean airborne)^k: **k = {exponent:.2f}** over all "
-            f"levels (1 = linear in traffic); between consecutive levels k = {local}."
+            f"levels (1 = linear in traffic); between consecutive levels k = {local_s}."
         )
     if physics:
         out += [
@@ -167,9 +168,9 @@ def scale_markdown(rows: list[dict], exponent: float, physics: dict | None = Non
 def plot_scale(rows: list[dict], exponent: float, out: Path) -> list[Path]:
     """Log-log figure ``scale.png``/``.svg`` in ``out``: milliseconds per env step and
     microseconds per aircraft-step against mean airborne, with the fitted power law."""
-    from quietsky.experiments.figures import _plt, _save
+    from quietsky.experiments.plotting import pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     n = np.array([r["mean_airborne"] for r in rows])
     step = np.array([r["s_per_step"] for r in rows])
     per = np.array([r["s_per_aircraft_step"] for r in rows])
@@ -187,6 +188,6 @@ def plot_scale(rows: list[dict], exponent: float, out: Path) -> list[Path]:
     ax.set_title("Env step cost of generated cities (always-climb, every metric on)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
-    paths = _save(fig, Path(out), "scale")
+    paths = save_figure(fig, Path(out), "scale")
     plt.close(fig)
     return paths

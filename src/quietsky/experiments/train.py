@@ -23,13 +23,11 @@ from quietsky.agent.checkpoint import CheckpointError
 from quietsky.agent.policy import LearnedPolicy
 from quietsky.agent.ppo import Budget, TrainConfig, TrainResult, train
 from quietsky.agent.threads import torch_threads
+from quietsky.compose import load_network, run_episodes
 from quietsky.env.vector import check_horizon
 from quietsky.experiments.results import manifest
-from quietsky.experiments.simulate import run_episodes
 from quietsky.io import atomic_write_csv, atomic_write_json
 from quietsky.lock import DirLock
-from quietsky.network import build_network
-from quietsky.scenario import load_scenario
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes use seeds no training run uses
 EVAL_KEYS = (
@@ -49,7 +47,7 @@ def evaluate_model(
     model, cfg: TrainConfig, episodes: int, greedy: bool, seed: int, net=None
 ) -> dict:
     """Mean metrics of ``episodes`` evaluation episodes of ``model`` in the run's env."""
-    net = net or build_network(load_scenario(cfg.env.scenario))
+    net = net or load_network(cfg.env.scenario)
     device = str(next(model.parameters()).device)
     # inference threads chosen per forward pass (small batches: one), at most the trainer's
     policy = LearnedPolicy(model, greedy=greedy, device=device, max_threads=cfg.ppo.num_threads)
@@ -220,16 +218,15 @@ def run_training(
 def _run_training(
     cfg, out, budget, resume, device, on_update, allow_scenario_change, snapshot_every=None
 ):
-    net = build_network(load_scenario(cfg.env.scenario))
+    net = load_network(cfg.env.scenario)
     check_horizon(net, cfg.env)  # before anything is written
     start_update = start_step = 0
     last = out / "last.pt"
     if resume and last.exists():
-        from quietsky.agent.checkpoint import load_checkpoint
-        from quietsky.agent.ppo import _check_resume
+        from quietsky.agent.checkpoint import check_resume, load_checkpoint
 
         ck = load_checkpoint(last)
-        _check_resume(ck, cfg, last, net.scenario.content_hash(), allow_scenario_change)
+        check_resume(ck, cfg, last, net.scenario.content_hash(), allow_scenario_change)
         progress = ck["progress"]
         start_update, start_step = int(progress["update"]), int(progress["env_steps"])
     elif any((out / name).exists() for name in ("last.pt", "best.pt")):

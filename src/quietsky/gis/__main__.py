@@ -5,11 +5,10 @@ from quietsky.gis.crs import projection_error
 
 def main() -> None:
     """``python -m quietsky.gis``: the projection's error over the built-in scenarios."""
-    from quietsky.network import build_network
-    from quietsky.scenario import load_scenario
+    from quietsky.network import load_network
 
     for name in ("south-austin", "lakeside"):
-        e = projection_error(build_network(load_scenario(name)))
+        e = projection_error(load_network(name))
         print(
             f"{name}: {e['links']} links: max rel {e['links_max_rel']:+.4%} "
             f"({e['links_max_rel_link']}, {e['links_max_rel_geodesic_m']:.0f} m), max abs "

@@ -47,6 +47,7 @@ def _geokeys(projection: LocalProjection) -> tuple[list[int], list[float], str]:
         2049: f"WGS84 latitudes and longitudes on a sphere of R = {r:.17g} m",  # GeogCitation
         3073: "quietsky local azimuthal equidistant",  # PCSCitation
     }
+    dvals: list[float]
     entries, dvals, ascii_ = [], [], ""
     for key in sorted({**shorts, **doubles, **texts}):
         if key in shorts:

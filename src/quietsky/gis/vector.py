@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from quietsky.errors import TrajectoryError
 from quietsky.geometry import LocalProjection
 from quietsky.gis.crs import COORD_DECIMALS
 from quietsky.io import atomic_write_csv, atomic_write_text
@@ -54,7 +55,9 @@ def contours_geojson(
     )
     features = []
     for level in levels_db:
-        points, offsets = gen.filled(float(level), np.inf)
+        points, offsets = cast(
+            "tuple[list[np.ndarray], list[np.ndarray]]", gen.filled(float(level), np.inf)
+        )  # fill_type OuterOffset
         polygons = []
         for pts, offs in zip(points, offsets):
             rings = []
@@ -86,9 +89,7 @@ TRAJECTORY_COLUMNS = (
 
 def trajectory_projection(traj: Trajectory) -> LocalProjection:
     """The projection a trajectory's x/y are in (from its metadata)."""
-    from quietsky.viz.trajectory import TrajectoryError
-
-    p = traj.meta.get("projection")
+    p: Any = traj.meta.get("projection")  # JSON; None or a bad value fail below
     try:
         return LocalProjection(
             float(p["lat0_deg"]), float(p["lon0_deg"]), float(p.get("radius_m", EARTH_RADIUS_M))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -72,6 +73,8 @@ def make_plan(
 
 
 def plan_text(plan: dict) -> str:
+    """The plan file's text: JSON with sorted keys, a one-space indent and a final newline (one
+    plan, one byte string)."""
     return json.dumps(plan, indent=1, sort_keys=True) + "\n"
 
 
@@ -90,7 +93,7 @@ def load_plan(path: str | Path, net) -> np.ndarray:
             f"plan {p}: field 'scenario_sha256': made for scenario {plan.get('scenario')!r} "
             f"with other content than {net.scenario.name!r}; plan it again"
         )
-    layers = plan.get("layer")
+    layers: Any = plan.get("layer")  # JSON; checked below
     missing = [ac for ac in net.ac_ids if not isinstance(layers, dict) or ac not in layers]
     if missing:
         raise ConfigError(f"plan {p}: field 'layer': no layer for aircraft {missing[0]!r}")

@@ -46,6 +46,8 @@ class Problem:
 
 
 def default_headway_s(net) -> float:
+    """The default window headway, s: :data:`HEADWAY_MARGIN` times the LOS distance over the cruise
+    speed (the cruise CAS in m/s)."""
     sc = net.scenario
     speed = sc.performance.cruise_cas_kt * KT_TO_MPS
     return HEADWAY_MARGIN * sc.separation.los_distance_m / speed

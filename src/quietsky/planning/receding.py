@@ -19,12 +19,17 @@ runner binds it to the env (:meth:`RecedingHorizonPolicy.bind`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from quietsky.errors import ConfigError
 from quietsky.planning.problem import Problem, default_headway_s, node_windows, noise_cost
 from quietsky.policies.base import CLIMB, DESCEND, HOLD
 from quietsky.units import KT_TO_MPS
+
+if TYPE_CHECKING:
+    from quietsky.sim.core import Simulator
 
 INFO_MODES = ("global", "local")
 
@@ -78,7 +83,7 @@ class RecedingHorizonPolicy:
         self.node_xy, _ = network_nodes(net)
         self.cost = noise_cost(net)  # [N, L]
         self.comm_m = net.scenario.separation.communication_distance_m
-        self.sim = None
+        self.sim: Simulator | None = None
 
     def bind(self, env) -> None:
         """Give the planner the world state of ``env`` (a ``VectorEnv``)."""
@@ -93,6 +98,7 @@ class RecedingHorizonPolicy:
         self.next_plan_s[envs] = 0.0
 
     def act(self, obs) -> np.ndarray:
+        assert self.sim is not None, "rh-plan needs the world state: call bind(env) first"
         st = self.sim.state
         for e in np.flatnonzero(st.t_s >= self.next_plan_s - 1e-9):
             if obs.active[e].any() or (st.next_dep[e] < self.net.num_aircraft):
@@ -107,6 +113,7 @@ class RecedingHorizonPolicy:
     def _plan(self, e: int) -> None:
         from quietsky.planning.solve import solve_greedy, solve_milp
 
+        assert self.sim is not None
         st, net = self.sim.state, self.net
         t = float(st.t_s[e])
         slots = np.flatnonzero(st.used[e])
@@ -185,7 +192,7 @@ class RecedingHorizonPolicy:
 def parse_rh_plan(name: str, net) -> RecedingHorizonPolicy:
     """``rh-plan`` or ``rh-plan:method=greedy,info=local``."""
     _, _, opts = name.partition(":")
-    kw: dict[str, str] = {}
+    kw: dict[str, Any] = {}
     for item in filter(None, (x.strip() for x in opts.split(","))):
         key, sep, value = item.partition("=")
         if not sep or key not in ("method", "info"):

@@ -153,9 +153,9 @@ def solve_milp(
             inb = local[mem_all] >= 0  # window entries of this block's flights
             ws, wi = np.unique(wi_all[inb], return_inverse=True)
             left = t_end - time.perf_counter()
-            got, status = None, 1
+            got, code = None, 1
             if left > 0:
-                got, status = _milp(
+                got, code = _milp(
                     problem.cost[block],
                     local[mem_all[inb]],
                     wi.reshape(-1),
@@ -166,7 +166,7 @@ def solve_milp(
             if got is None:  # nothing found: the cheapest layer left, flight by flight
                 got = _fill_greedily(problem, block, win_of, used)
                 statuses.add("time_limit" if time.perf_counter() >= t_end else "node_limit")
-            elif status != 0:  # 1: time or node limit, 4: HiGHS's node limit among others
+            elif code != 0:  # 1: time or node limit, 4: HiGHS's node limit among others
                 statuses.add("time_limit" if time.perf_counter() >= t_end else "node_limit")
             layer[block] = got
             for f, lay in zip(block.tolist(), got.tolist()):
@@ -192,6 +192,9 @@ def _fill_greedily(problem, block, win_of, used) -> np.ndarray:
 
 
 def solve_greedy(problem: Problem) -> Solution:
+    """Layers by greedy (DSatur) colouring of the flights sharing a window: the flight whose
+    coloured neighbours use the most layers first (ties: most neighbours), each at the layer
+    cheapest with ``penalty`` per neighbour already on it; status ``heuristic``."""
     F, L = problem.num_flights, problem.num_layers
     nbrs: list[set[int]] = [set() for _ in range(F)]
     for w in problem.windows:

@@ -56,10 +56,12 @@ class _Constant:
 
 
 def hold_lowest() -> _Constant:
+    """The ``hold-lowest`` policy: ``HOLD`` for every aircraft, always."""
     return _Constant(HOLD, "hold-lowest")
 
 
 def always_climb() -> _Constant:
+    """The ``always-climb`` policy: ``CLIMB`` for every aircraft, always."""
     return _Constant(CLIMB, "always-climb")
 
 

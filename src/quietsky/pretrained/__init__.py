@@ -17,11 +17,13 @@ from quietsky.errors import ConfigError, IntegrityError
 
 
 def index() -> dict:
+    """The shipped ``index.json`` (``{"policies": {}}`` when the package has none)."""
     ref = resources.files("quietsky.pretrained") / "index.json"
     return json.loads(ref.read_text()) if ref.is_file() else {"policies": {}}
 
 
 def available() -> list[float]:
+    """The rho values of the shipped per-rho policies, ascending."""
     return sorted(float(k) for k in index()["policies"])
 
 

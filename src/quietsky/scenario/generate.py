@@ -182,6 +182,8 @@ def shortest_paths(xy: np.ndarray, edges: np.ndarray) -> np.ndarray:
 
 
 def path(nxt: np.ndarray, i: int, j: int) -> list[int]:
+    """The vertiport indices from ``i`` to ``j`` (both included) along the next-hop table ``nxt`` of
+    :func:`shortest_paths`."""
     out = [i]
     while out[-1] != j:
         out.append(int(nxt[out[-1], j]))
@@ -202,6 +204,9 @@ def largest_remainder(weights: np.ndarray, total: int) -> np.ndarray:
 
 
 def generate_city(params: CityParams) -> City:
+    """The city of ``params`` by the pipeline of the module doc, seeded from ``params.seed`` and
+    ``params.vertiports``: vertiports, corridors, routes with their demand, and the departure
+    spacing (s)."""
     rng = np.random.default_rng([params.seed, params.vertiports])
     n, radius = params.vertiports, params.radius_m
     n_sub = max(1, round(math.sqrt(n) / 2))
@@ -262,6 +267,8 @@ def generate_city(params: CityParams) -> City:
 
 
 def city_name(params: CityParams) -> str:
+    """The default scenario name of ``params``: ``city-n<vertiports>-x<traffic>-s<seed>`` with ``.``
+    written ``p``."""
     return f"city-n{params.vertiports}-x{params.traffic:g}-s{params.seed}".replace(".", "p")
 
 

@@ -75,6 +75,12 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from quietsky.limits import MAX_AIRCRAFT, MAX_ALTITUDE_FT
+from quietsky.scenario.coords import (
+    LINK_POINTS,
+    VERTIPORT_POINTS,
+    check_swapped_latitudes,
+    raw_centre,
+)
 from quietsky.scenario.model import (
     Departure,
     Link,
@@ -107,14 +113,7 @@ from quietsky.scenario.reader import (  # noqa: F401 (ScenarioError, FORMAT_ID a
     _Reader,
 )
 from quietsky.scenario.schedule import round_robin_by_first_link
-from quietsky.scenario.semantic import (
-    LINK_POINTS,
-    VERTIPORT_POINTS,
-    ScenarioWarning,
-    check_semantics,
-    check_swapped_latitudes,
-    raw_centre,
-)
+from quietsky.scenario.semantic import ScenarioWarning, check_semantics
 
 
 def load_scenario_file(path: str | Path) -> Scenario:
@@ -383,7 +382,7 @@ def _schedule(
         if dep.id in seen:
             raise r.fail(where, f"duplicate aircraft id {dep.id!r} (first used at {seen[dep.id]})")
         seen[dep.id] = where
-    routes = []
+    listed: list[Route] = []
     for where, d in rrows:
         n = counts[d["od"]]
         if d["demand"] is not None and d["demand"] != n:
@@ -392,7 +391,7 @@ def _schedule(
                 f"key 'demand': {d['demand']} does not match the {n} explicit "
                 "departures of this route",
             )
-        routes.append(Route(d["od"], d["links"], n))
+        listed.append(Route(d["od"], d["links"], n))
     rule = ScheduleRule(rule_kind, None, None, sched["id_prefix"])
     departures = tuple(sorted(deps, key=lambda dep: (dep.time_s, dep.index)))
-    return tuple(routes), rule, departures
+    return tuple(listed), rule, departures

@@ -55,7 +55,8 @@ def _in_range(lo: float, hi: float, what: str = "a number") -> Callable[[Any], s
     def check(v: Any) -> str | None:
         return None if lo <= v <= hi else f"expected {what} in [{lo:g}, {hi:g}], got {v!r}"
 
-    check.bounds = (lo, hi, True, True)  # (lo, hi, lo_inclusive, hi_inclusive): for the schema
+    # (lo, hi, lo_inclusive, hi_inclusive): for the schema
+    check.bounds = (lo, hi, True, True)  # type: ignore[attr-defined]
     return check
 
 
@@ -101,7 +102,8 @@ def _within(lo: float, hi: float, unit: str) -> Callable[[Any], str | None]:
     def check(v: Any) -> str | None:
         return None if lo < v <= hi else f"expected a value in ({lo:g}, {hi:g}] {unit}, got {v!r}"
 
-    check.bounds = (lo, hi, False, True)  # (lo, hi, lo_inclusive, hi_inclusive): for the schema
+    # (lo, hi, lo_inclusive, hi_inclusive): for the schema
+    check.bounds = (lo, hi, False, True)  # type: ignore[attr-defined]
     return check
 
 
@@ -111,7 +113,8 @@ def _between(lo: float, hi: float, unit: str) -> Callable[[Any], str | None]:
     def check(v: Any) -> str | None:
         return None if lo <= v <= hi else f"expected a value in [{lo:g}, {hi:g}] {unit}, got {v!r}"
 
-    check.bounds = (lo, hi, True, True)  # (lo, hi, lo_inclusive, hi_inclusive): for the schema
+    # (lo, hi, lo_inclusive, hi_inclusive): for the schema
+    check.bounds = (lo, hi, True, True)  # type: ignore[attr-defined]
     return check
 
 

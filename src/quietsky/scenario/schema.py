@@ -48,7 +48,7 @@ _TABLES: dict[str, Mapping[str, L._Field]] = {
     "schedule": L._SCHEDULE,
     "noise": L._NOISE,
 }
-_ROWS: dict[tuple[str, str], Mapping[str, L._Field]] = {
+_ROWS: dict[tuple[str, ...], Mapping[str, L._Field]] = {
     ("network", "vertiports"): L._VERTIPORT,
     ("network", "links"): L._LINK,
     ("demand", "routes"): L._ROUTE,
@@ -63,7 +63,7 @@ _MIN_ROWS = {
     ("demand", "routes"): 1,
     ("schedule", "departures"): 1,
 }
-_MAX_ROWS = {("schedule", "departures"): min(MAX_ROWS, MAX_AIRCRAFT)}
+_MAX_ROWS: dict[tuple[str, ...], int] = {("schedule", "departures"): min(MAX_ROWS, MAX_AIRCRAFT)}
 
 _DESCRIPTIONS = {
     "format": f"The file format and its version: {L.FORMAT_ID!r}.",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import os
 from dataclasses import dataclass, replace
+from typing import ClassVar
 
 from quietsky.atmosphere import TasTable
 from quietsky.dcb import check_dcb_nodes, dcb_active
@@ -16,40 +17,55 @@ LOG = logging.getLogger(__name__)
 
 #: Choices of SimConfig.kernel.
 KERNELS = ("auto", "numba", "numpy")
+#: Choices of SimConfig.takeoff and SimConfig.capture.
+TAKEOFFS = ("aligned", "north")
+CAPTURES = ("zero", "residual")
 
 
 @dataclass(frozen=True)
 class SimConfig:
     """Simulator timing and capacity."""
 
-    decision_interval_s: float = 4.0  # one policy decision (and one paper sample) per interval
-    substeps: int = 4  # physics substeps per decision; separation is checked at each
-    max_episode_s: float = 4 * 3600.0  # truncation guard (South Austin finishes in ~2,700 s)
-    max_aircraft: int | None = None  # slots per env; None = every scheduled aircraft
-    neighbour_list_steps: int = 8  # decision steps between neighbour-list rebuilds (speed only)
-    # take-off: "aligned" (heading along the first leg) or "north" (the reference: one step
-    # due north with the spawn point as the active waypoint, then a turn onto the first link)
+    #: the allowed values of the fields that have a fixed set
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {
+        "takeoff": TAKEOFFS,
+        "capture": CAPTURES,
+        "kernel": KERNELS,
+    }
+
+    decision_interval_s: float = 4.0
+    """one policy decision (and one paper sample) per interval, s"""
+    substeps: int = 4
+    """physics substeps per decision; separation is checked at each"""
+    max_episode_s: float = 4 * 3600.0
+    """truncation guard, s (South Austin finishes in ~2,700 s)"""
+    max_aircraft: int | None = None
+    """slots per env; None: every scheduled aircraft"""
+    neighbour_list_steps: int = 8
+    """decision steps between neighbour-list rebuilds (speed only)"""
     takeoff: str = "aligned"
-    # level capture: "zero" (vertical speed zeroed) or "residual" (the reference: it decays
-    # by accel x dt per step, so a change right after a capture starts faster; spec 2.2)
+    """take-off: aligned (heading along the first leg) or north (the reference: one step due
+    north with the spawn point as the active waypoint, then a turn onto the first link)"""
     capture: str = "zero"
-    # departures scheduled before this time are created at it (the reference creates its
-    # t = 0 departures at 4 s, spec 2.3)
+    """level capture: zero (vertical speed zeroed) or residual (the reference: it decays by
+    accel x dt per step, so a change right after a capture starts faster; spec 2.2)"""
     first_departure_s: float = 0.0
-    # ground-delay DCB (quietsky.dcb): minimum headway (s) between planned passages at every
-    # node (vertiports and link crossings); 0 = off. The delays are added to the schedule
-    # before the episode.
+    """departures scheduled before this time (s) are created at it (the reference creates its
+    t = 0 departures at 4 s, spec 2.3)"""
     dcb_headway_s: float = 0.0
-    # per-node headways overriding it: (name, s) pairs, name "vertiports", "crossings" or a
-    # vertiport id (quietsky.dcb.node_headways)
+    """ground-delay DCB (quietsky.dcb): minimum headway (s) between planned passages at every
+    node (vertiports and link crossings), the delays added to the schedule before the episode;
+    0: off"""
     dcb_nodes: tuple[tuple[str, float], ...] = ()
-    # rolling DCB: re-plan the flights not yet created every this many seconds from the env's
-    # own traffic (quietsky.dcb.rolling); 0 = the static plan only
+    """per-node headways overriding it: (name, s) pairs, name vertiports, crossings or a
+    vertiport id (quietsky.dcb.node_headways)"""
     dcb_replan_s: float = 0.0
-    # the motion step: "auto" (compiled with numba when it is installed, unless the environment
-    # variable QUIETSKY_KERNEL says "numpy"), "numba" or "numpy" (the reference). The same
-    # results bit for bit (quietsky.sim.motion_kernel); speed only.
+    """rolling DCB: re-plan the flights not yet created every this many seconds from the env's
+    own traffic (quietsky.dcb.rolling); 0: the static plan only"""
     kernel: str = "auto"
+    """the motion step: auto (compiled with numba when it is installed, unless the environment
+    variable QUIETSKY_KERNEL says numpy), numba or numpy (the reference); the same results bit
+    for bit (quietsky.sim.motion_kernel), speed only"""
 
     def __post_init__(self) -> None:
         if not (isinstance(self.substeps, int) and self.substeps >= 1):
@@ -64,9 +80,9 @@ class SimConfig:
             )
         if self.max_aircraft is not None and self.max_aircraft < 1:
             raise ConfigError(f"max_aircraft must be >= 1, got {self.max_aircraft!r}")
-        if self.takeoff not in ("aligned", "north"):
+        if self.takeoff not in TAKEOFFS:
             raise ConfigError(f"takeoff must be 'aligned' or 'north', got {self.takeoff!r}")
-        if self.capture not in ("zero", "residual"):
+        if self.capture not in CAPTURES:
             raise ConfigError(f"capture must be 'zero' or 'residual', got {self.capture!r}")
         if not self.first_departure_s >= 0:
             raise ConfigError(f"first_departure_s must be >= 0, got {self.first_departure_s!r}")

@@ -35,9 +35,10 @@ from quietsky.energy import POWER_PRESETS, step_energy_j
 from quietsky.network import Network
 from quietsky.noise import npd_curve
 from quietsky.sim import neighbours, recorder
+from quietsky.sim.backends import BuiltinMotion, MotionModel
 from quietsky.sim.config import SIM_PRESETS, SimConfig, compiled_kernels
 from quietsky.sim.lateral import MIN_TURN_RAD, turn_radius_m
-from quietsky.sim.motion import StepMotion, advance
+from quietsky.sim.motion import StepMotion
 from quietsky.sim.state import WorldState, allocate, clear_slots, reset_envs
 from quietsky.sim.traffic import release_holds, spawn_departures
 from quietsky.units import KT_TO_MPS
@@ -55,14 +56,18 @@ class Simulator:
         num_envs: int = 1,
         config: SimConfig | None = None,
         neighbour_radius_m: float | None = None,
+        motion: MotionModel | None = None,
     ) -> None:
         """``neighbour_radius_m``: keep every pair within this horizontal distance in the
         neighbour list (the environment asks for the communication distance); default: only
-        pairs that can lose separation."""
+        pairs that can lose separation. ``motion``: how aircraft move (a
+        :class:`~quietsky.sim.backends.MotionModel`; default the built-in kinematics,
+        :func:`~quietsky.sim.backends.motion_model` makes one by backend name)."""
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         self.net = net
         self.config = config or SimConfig()
+        self.motion: MotionModel = motion if motion is not None else BuiltinMotion()
         sc = net.scenario
         self.num_envs = num_envs
         self.max_aircraft = self.config.max_aircraft or net.num_aircraft
@@ -139,7 +144,7 @@ class Simulator:
     def reset(self, envs: np.ndarray | None = None) -> None:
         """Start new episodes in the envs of the boolean mask ``envs`` (default: all)."""
         envs = np.ones(self.num_envs, dtype=bool) if envs is None else np.asarray(envs, dtype=bool)
-        self._on_reset(envs)
+        self.motion.on_reset(self, envs)
         reset_envs(self.state, envs)
         st = self.state
         st.dep_time_s[envs], st.dcb_delay_s[envs] = self.dep_time_s, self.dcb_delay_s
@@ -203,7 +208,7 @@ class Simulator:
             raise ValueError("actions must be 0 (descend), 1 (hold) or 2 (climb)")
         self._apply_commands(a, act, hi)
 
-        mo = self._move(act, hi)
+        mo = self.motion.move(self, act, hi)
         recorder.record_energy(self, mo, hi)
         zone_iv = recorder.record_clean_exposure(self, mo, hi)
         near = self._near_pairs(mo)
@@ -232,63 +237,15 @@ class Simulator:
 
         recorder.record_paper_samples(self, hi, act, st.zone_iv[:, :hi], near, first_step)
         self._arrivals(mo.arrived, t_start[:, None] + (mo.k_last + 1) * cfg.dt_s)
-        self._on_arrivals(*np.nonzero(mo.arrived))
+        self.motion.on_arrivals(self, *np.nonzero(mo.arrived))
         released = self._traffic(live)
         recorder.record_paper_altitude(self, first_step)
         self._update_neighbours(released)
         self._end_episodes(live)
 
-    # -- backend hooks (the built-in backend; see quietsky.bluesky for another) -----------------
-    def _move(self, act: np.ndarray, hi: int) -> StepMotion:
-        """Move every slot of ``act`` [E, W] through the step's substeps."""
-        st, net, cfg = self.state, self.net, self.config
-        perf = net.scenario.performance
-        route = st.route[:, :hi]
-        if self._kernel:
-            tas0, limit = self._kernel.cruise_inputs(self, hi)
-        else:
-            tas0 = self.layer_tas_mps[st.layer[:, :hi]]
-            limit = net.route_length_m[route] - self.goal_m
-        return (self._kernel.advance if self._kernel else advance)(
-            act=act,
-            route=route,
-            leg=st.leg[:, :hi],
-            x_m=st.x_m[:, :hi],
-            y_m=st.y_m[:, :hi],
-            s_m=st.s_m[:, :hi],
-            hdg_rad=st.hdg_rad[:, :hi],
-            ux=st.ux[:, :hi],
-            uy=st.uy[:, :hi],
-            aimed=st.aimed[:, :hi],
-            switch_s_m=st.switch_s_m[:, :hi],
-            hold_heading=st.north_step[:, :hi],
-            alt_m=st.alt_m[:, :hi],
-            vs_mps=st.vs_mps[:, :hi],
-            gs_mps=st.gs_mps[:, :hi],
-            target_m=st.target_alt_m[:, :hi],
-            level_tas_mps=tas0,
-            limit_m=limit,
-            net=net,
-            tas=self.tas,
-            dt_s=cfg.dt_s,
-            substeps=cfg.substeps,
-            vs_max_mps=perf.max_vertical_speed_mps,
-            vz_accel_mps2=perf.vertical_accel_mps2,
-            capture=perf.level_capture_factor,
-            residual_vs=cfg.capture == "residual",
-            h_accel_mps2=self._accel_h(),
-            tan_bank=self.tan_bank,
-            antic_factor=self.antic_factor,
-        )
-
-    def _on_takeoffs(self, e: np.ndarray, a: np.ndarray) -> None:
-        """Slots ``(e, a)`` just took off."""
-
-    def _on_arrivals(self, e: np.ndarray, a: np.ndarray) -> None:
-        """Slots ``(e, a)`` reached their goal during the step."""
-
-    def _on_reset(self, envs: np.ndarray) -> None:
-        """The envs of the mask ``envs`` are about to start new episodes."""
+    def close(self) -> None:
+        """Release what the motion model holds (the process's BlueSky, for that backend)."""
+        self.motion.close()
 
     # -- pieces of the step --------------------------------------------------------------------
     def _end_north_steps(self, act: np.ndarray, hi: int) -> None:
@@ -391,7 +348,7 @@ class Simulator:
                 st.ux[e, a], st.uy[e, a] = d[:, 0], d[:, 1]
                 st.aimed[e, a] = True
                 st.switch_s_m[e, a] = self._switch_s(st.leg[e, a], np.zeros(e.size))
-            self._on_takeoffs(e, a)
+            self.motion.on_takeoffs(self, e, a)
         return e, a
 
     def _replan_dcb(self, e: int) -> None:

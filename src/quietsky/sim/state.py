@@ -84,7 +84,7 @@ class WorldState:
 
     def copy(self) -> WorldState:
         return WorldState(
-            **{
+            **{  # type: ignore[arg-type]  # one int field among the arrays
                 f.name: np.copy(getattr(self, f.name)) if f.name != "cand_age" else self.cand_age
                 for f in fields(self)
             }

@@ -22,6 +22,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -84,6 +85,8 @@ def check_grid_budget(net, grid_m: float, flights: int) -> int:
 
 
 def receiver_grid(net, grid_m: float, margin_m: float = 2000.0) -> tuple[np.ndarray, np.ndarray]:
+    """The receiver coordinates ``(x_m [nx], y_m [ny])``, m, at ``grid_m`` spacing over the
+    network's bounding box plus ``margin_m``."""
     lo, hi = _bounds(net, margin_m)
     return np.arange(lo[0], hi[0] + grid_m / 2, grid_m), np.arange(
         lo[1], hi[1] + grid_m / 2, grid_m
@@ -91,6 +94,9 @@ def receiver_grid(net, grid_m: float, margin_m: float = 2000.0) -> tuple[np.ndar
 
 
 def compute_grid(traj: Trajectory, net, grid_m: float = 100.0) -> NoiseGrid:
+    """The hourly level, dB(A), at every receiver of the ``grid_m`` grid from the flights of
+    ``traj`` (each airborne aircraft one flyover event); a :class:`LimitError` beyond the
+    receiver-flight budget."""
     tracks = [traj.aircraft_track(k)[1] for k in np.unique(traj.ac[traj.airborne])]
     check_grid_budget(net, grid_m, max(1, len(tracks)))
     t0 = time.perf_counter()
@@ -135,7 +141,7 @@ def _plot(grid: NoiseGrid, net, title: str, path: Path, diff: bool = False, vmin
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9, 6.4), dpi=110)
-    ext = [grid.x_m[0] / 1e3, grid.x_m[-1] / 1e3, grid.y_m[0] / 1e3, grid.y_m[-1] / 1e3]
+    ext = (grid.x_m[0] / 1e3, grid.x_m[-1] / 1e3, grid.y_m[0] / 1e3, grid.y_m[-1] / 1e3)
     data = grid.leq_db
     if diff:
         lim = vmax if vmax is not None else float(np.nanmax(np.abs(data))) or 1.0
@@ -162,6 +168,8 @@ def _plot(grid: NoiseGrid, net, title: str, path: Path, diff: bool = False, vmin
 
 
 def write_grid(grid: NoiseGrid, net, out: Path, stem: str = "noise_grid") -> Path:
+    """``<stem>.csv`` in ``out``: lat, lon, x_m, y_m and leq_db of every receiver; returns its
+    path."""
     gx, gy = np.meshgrid(grid.x_m, grid.y_m)
     lat, lon = net.projection.to_latlon(gx.ravel(), gy.ravel())
     rows = (
@@ -224,6 +232,8 @@ def write_gis(grid: NoiseGrid, net, out: Path, label: str, suffix: str = "") -> 
 
 
 def grid_summary(grid: NoiseGrid, net, label: str) -> dict:
+    """The ``noise_map.json`` entry of ``grid``: its definition and CRS, flights, maximum level (dB)
+    and the areas above :data:`THRESHOLDS_DB` (km²)."""
     return {
         "policy": label,
         "grid_m": grid.grid_m,
@@ -250,12 +260,14 @@ def noise_map(
     grid_m: float = 100.0,
     compare: Trajectory | None = None,
 ) -> dict:
+    """Compute the noise map of ``traj`` (and of ``compare``, with the difference) and write the
+    files of the module doc into ``out_dir``; returns the summary written to ``noise_map.json``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     grid = compute_grid(traj, net, grid_m)
     label = traj.meta["policy"]
     hi = float(np.ceil(np.max(grid.leq_db)))
-    summary = {"map": grid_summary(grid, net, label)}
+    summary: dict[str, Any] = {"map": grid_summary(grid, net, label)}
     other = None
     if compare is not None:
         other = compute_grid(compare, net, grid_m)
@@ -273,6 +285,7 @@ def noise_map(
     written = [atomic_write_text(out / "local_crs.wkt", gis.crs_wkt(net.projection) + "\n")]
     written += write_gis(grid, net, out, label)
     if other is not None:
+        assert compare is not None  # other is its grid
         olabel = compare.meta["policy"]
         _plot(
             other,

@@ -40,6 +40,7 @@ def _clock(t_s: float) -> str:
 
 
 def busiest_step(traj: Trajectory) -> int:
+    """The step with the most airborne aircraft (the first of ties)."""
     counts = np.bincount(traj.step[traj.airborne], minlength=traj.num_steps)
     return int(np.argmax(counts))
 
@@ -47,6 +48,8 @@ def busiest_step(traj: Trajectory) -> int:
 def render_gif(
     traj: Trajectory, net, path: str | Path, max_frames: int = 150, fps: int = 10, trail: int = 5
 ) -> Path:
+    """Write the animated GIF of ``traj`` to ``path`` (at most ``max_frames`` frames at ``fps``,
+    trails over the last ``trail`` frames) atomically; returns the path."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -161,6 +164,9 @@ def _los_positions(traj: Trajectory, s: int, lm: np.ndarray) -> np.ndarray:
 
 
 def replay_data(traj: Trajectory, net) -> dict:
+    """The HTML page's data: the network (m), per step each airborne aircraft ``[index, x, y,
+    layer]`` (layer -1 below the lowest layer) and the LOS midpoints, the busiest step to open on,
+    and the view bounds."""
     vports, links = _network(net)
     frames = []
     layers_m = np.asarray(traj.meta["layers_ft"]) * 0.3048
@@ -173,7 +179,7 @@ def replay_data(traj: Trajectory, net) -> dict:
                 for a, x, y, k in zip(traj.ac[idx], traj.x_m[idx], traj.y_m[idx], lay)
             ]
         )
-    los = [[] for _ in range(traj.num_steps)]
+    los: list[list[list[int]]] = [[] for _ in range(traj.num_steps)]
     for s in range(traj.num_steps):
         lm = traj.los_step == s
         los[s] = [[int(round(x)), int(round(y))] for x, y in _los_positions(traj, s, lm)]
@@ -288,5 +294,7 @@ document.title = "quietsky replay: ready (" + D.frames[frame].length + " aircraf
 
 
 def render_html(traj: Trajectory, net, path: str | Path) -> Path:
+    """Write the self-contained replay page of ``traj`` (:func:`replay_data` inlined in the
+    template) to ``path`` atomically; returns the path."""
     data = json.dumps(replay_data(traj, net), separators=(",", ":")).replace("</", "<\\/")
     return atomic_write_text(path, _HTML.replace("__DATA__", data))

@@ -25,16 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from quietsky import gis
-from quietsky.env.vector import EnvConfig, VectorEnv
-from quietsky.errors import QuietskyError
+from quietsky.errors import TrajectoryError
 from quietsky.io import atomic_write_bytes
 
 FORMAT = "quietsky-trajectory/1"
 ARRAYS = ("step", "ac", "x_m", "y_m", "alt_m", "layer", "airborne", "los_step", "los_i", "los_j")
-
-
-class TrajectoryError(QuietskyError, ValueError):
-    """A file is not a readable quietsky trajectory."""
 
 
 @dataclass
@@ -147,26 +142,32 @@ def _check_values(p: Path, a: dict, meta: dict) -> None:
             )
 
 
-def record_episode(
-    net, policy, seed: int = 0, env_config: EnvConfig | None = None, policy_name: str = ""
-) -> tuple[Trajectory, dict]:
-    """Run one episode of ``policy`` and record it; returns (trajectory, episode metrics)."""
-    from quietsky.experiments.simulate import episode_seeds
+class TrajectoryRecorder:
+    """An episode loop's ``on_step`` hook (:func:`quietsky.compose.run_episodes`) that records env
+    0 of the loop's env at every decision time: positions, layers, airborne flags and the
+    aircraft pairs closer than the LOS distance (3-D); ``result`` is that env's first
+    finished episode (the env's result dict)."""
 
-    cfg = env_config or EnvConfig()
-    env = VectorEnv(cfg, 1, network=net, autoreset=False)
-    if hasattr(policy, "bind"):
-        policy.bind(env)
-    obs, _ = env.reset()
-    policy.reset(np.ones(1, dtype=bool), episode_seeds(seed, 1))
-    st = env.sim.state
-    d_los = net.scenario.separation.los_distance_m
-    cols: dict[str, list] = {
-        k: [] for k in ("step", "ac", "x_m", "y_m", "alt_m", "layer", "airborne")
-    }
-    los: dict[str, list] = {"los_step": [], "los_i": [], "los_j": []}
+    def __init__(self, net) -> None:
+        self.net = net
+        self.d_los_m = net.scenario.separation.los_distance_m
+        self.cols: dict[str, list] = {
+            k: [] for k in ("step", "ac", "x_m", "y_m", "alt_m", "layer", "airborne")
+        }
+        self.los: dict[str, list] = {"los_step": [], "los_i": [], "los_j": []}
+        self.result: dict = {}
 
-    def snapshot(k: int) -> None:
+    def __call__(self, env, k: int, info: dict | None) -> None:
+        if self.result:  # env 0's episode is over: later steps are not part of it
+            return
+        self.snapshot(env.sim.state, k)
+        for ep in (info or {}).get("episodes", ()):
+            if ep["env"] == 0:
+                self.result = ep
+                break
+
+    def snapshot(self, st, k: int) -> None:
+        cols, los, d_los = self.cols, self.los, self.d_los_m
         present = st.used[0] & ~st.done_now[0]
         idx = np.flatnonzero(present | st.done_now[0])
         cols["step"].append(np.full(idx.size, k, dtype=np.int32))
@@ -184,35 +185,29 @@ def record_episode(
             los["los_i"].append(st.ac[0, fly[a]].astype(np.int32))
             los["los_j"].append(st.ac[0, fly[b]].astype(np.int32))
 
-    k = 0
-    snapshot(k)
-    result: dict = {}
-    try:
-        while True:
-            obs, _, _, _, info = env.step(policy.act(obs))
-            k += 1
-            snapshot(k)
-            if info["episodes"]:
-                result = info["episodes"][0]
-                break
-    finally:
-        env.close()
-    sc = net.scenario
-    meta = {
-        "scenario": sc.name,
-        "scenario_source": sc.source,
-        "scenario_sha256": sc.content_hash(),
-        "policy": policy_name or getattr(policy, "name", "policy"),
-        "seed": seed,
-        "decision_interval_s": cfg.sim.decision_interval_s,
-        "aircraft": list(net.ac_ids),
-        "routes": [sc.routes[r].od for r in net.ac_route],
-        "departure_s": net.ac_dep_time_s.tolist(),
-        "projection": gis.crs_metadata(net.projection),
-        "layers_ft": list(sc.layers_ft),
-        "los_distance_m": d_los,
-    }
-    cat = {k: np.concatenate(v) if v else np.zeros(0) for k, v in {**cols, **los}.items()}
-    for name in ("los_step", "los_i", "los_j"):
-        cat[name] = cat[name].astype(np.int32)
-    return Trajectory(meta=meta, **cat), result
+    def meta(self, policy_name: str, seed: int, env_config) -> dict:
+        """The trajectory's metadata for a recording of ``policy_name`` with ``seed``."""
+        net = self.net
+        sc = net.scenario
+        return {
+            "scenario": sc.name,
+            "scenario_source": sc.source,
+            "scenario_sha256": sc.content_hash(),
+            "policy": policy_name,
+            "seed": seed,
+            "decision_interval_s": env_config.sim.decision_interval_s,
+            "aircraft": list(net.ac_ids),
+            "routes": [sc.routes[r].od for r in net.ac_route],
+            "departure_s": net.ac_dep_time_s.tolist(),
+            "projection": gis.crs_metadata(net.projection),
+            "layers_ft": list(sc.layers_ft),
+            "los_distance_m": self.d_los_m,
+        }
+
+    def trajectory(self, meta: dict) -> Trajectory:
+        """What was recorded, as a :class:`Trajectory` with ``meta``."""
+        parts = {**self.cols, **self.los}
+        cat = {k: np.concatenate(v) if v else np.zeros(0) for k, v in parts.items()}
+        for name in ("los_step", "los_i", "los_j"):
+            cat[name] = cat[name].astype(np.int32)
+        return Trajectory(meta=meta, **cat)

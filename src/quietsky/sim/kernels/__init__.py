@@ -43,9 +43,9 @@ class CompiledKernels:
         self.leg_end_xy = np.ascontiguousarray(net.leg_end_xy_m, dtype=np.float64)
         self.leg_next = np.ascontiguousarray(net.leg_next, dtype=np.int64)
         self.mids = 0.5 * (net.layers_m[1:] + net.layers_m[:-1])  # metrics.altitude_bins
-        self._npd = None
-        self._power = None
-        self._paper_npd = None
+        self._npd: np.ndarray | None = None
+        self._power: np.ndarray | None = None
+        self._paper_npd: np.ndarray | None = None
 
     def _npd_params(self, curve) -> np.ndarray:
         if self._npd is None:

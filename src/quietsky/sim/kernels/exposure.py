@@ -35,6 +35,10 @@ def clean_exposure(
     visit_zone, visit_energy, visit_dur, alt_seconds, zone_energy, zone_events,
     zb_key, spacing, zb_zone, layer_exposure, mids, layer0_m, npd, dt, S,
 ):  # fmt: skip
+    """``recorder.record_clean_exposure`` for the first W slots: adds the step's altitude time (s)
+    to ``alt_seconds``, closes the zone passages it leaves (into ``zone_energy`` and
+    ``zone_events``) and extends the open ones (``visit_*``); returns each slot's final zone
+    interval [E, W]."""
     E, W = act.shape
     n = alt_prof.shape[1]
     nb = alt_seconds.shape[1]
@@ -191,6 +195,9 @@ def step_energies(
     act, row, k_last, gs0, gs1, alt0, alt1, layer, ac, table_total, table_change,
     energy_j, energy_change_j, step_change, dt, S, pp,
 ):  # fmt: skip
+    """``recorder.record_energy``: adds each aircraft's battery energy of the step (J) and its part
+    above level flight to ``energy_j`` / ``energy_change_j`` (read from the per-layer tables for
+    slots that cruised the whole step); ``step_change`` [E, W] gets each slot's part."""
     E, W = act.shape
     for e in range(E):
         for a in range(W):

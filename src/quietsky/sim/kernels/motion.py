@@ -23,6 +23,9 @@ def advance(
     alt_grid, tas_grid, tas_slopes,
     dt_s, S, vs_max, vz_accel, capture, residual, h_accel, tan_bank, min_speed, g0,
 ):  # fmt: skip
+    """:func:`quietsky.sim.motion.advance` for the first W slots: level cruisers in closed form, the
+    others substep by substep; returns the end state, arrivals, ``k_last``, the profile columns and
+    the navigation updates (the tuple :meth:`CompiledKernels.advance` unpacks)."""
     E, W = act.shape
     T = dt_s * S
     o_s = np.empty((E, W))
@@ -265,7 +268,7 @@ def apply_commands(
             new = min(max(old + np.int64(a[e, s]) - 1, 0), top)
             moved = lv and new != old
             n += moved
-            began_climb[e, s] = moved and new > old
+            began_climb[e, s] = moved and new > old  # type: ignore[operator]
             if lv:
                 layer[e, s] = new
                 last_effective[e, s] = a[e, s] if moved else 1

@@ -12,6 +12,7 @@ import numpy as np
 
 @numba.njit(cache=True, inline="always")
 def np_sign(x):  # np.sign
+    """``np.sign`` of one float (nan stays nan)."""
     if x > 0.0:
         return 1.0
     if x < 0.0:
@@ -23,6 +24,7 @@ def np_sign(x):  # np.sign
 
 @numba.njit(cache=True, inline="always")
 def np_min(a, b):  # np.minimum: nan propagates
+    """``np.minimum`` of two floats: a nan propagates."""
     if a != a:
         return a
     return a if a <= b else b
@@ -30,6 +32,7 @@ def np_min(a, b):  # np.minimum: nan propagates
 
 @numba.njit(cache=True, inline="always")
 def np_max(a, b):  # np.maximum: nan propagates
+    """``np.maximum`` of two floats: a nan propagates."""
     if a != a:
         return a
     return a if a >= b else b
@@ -37,6 +40,8 @@ def np_max(a, b):  # np.maximum: nan propagates
 
 @numba.njit(cache=True, inline="always")
 def np_mod(a, b):  # np.remainder / np.mod for floats (numpy's npy_divmod)
+    """``np.remainder`` of two floats: the sign of ``b``, a zero signed like ``b`` (numpy's
+    ``npy_divmod``)."""
     m = np.fmod(a, b)
     if m != 0.0:
         if (b < 0.0) != (m < 0.0):
@@ -48,6 +53,8 @@ def np_mod(a, b):  # np.remainder / np.mod for floats (numpy's npy_divmod)
 
 @numba.njit(cache=True, inline="always")
 def np_interp(x, xp, fp, slopes):  # np.interp on an ascending grid (its branches and formula)
+    """``np.interp(x, xp, fp)`` on the ascending grid ``xp`` with its segment ``slopes``
+    precomputed: numpy's branches and formula, so the same result."""
     n = xp.size
     if x > xp[n - 1]:
         return fp[n - 1]
@@ -75,6 +82,7 @@ def np_interp(x, xp, fp, slopes):  # np.interp on an ascending grid (its branche
 
 @numba.njit(cache=True, inline="always")
 def search_right(v, x):  # np.searchsorted(v, x, side="right")
+    """``np.searchsorted(v, x, side="right")`` on the sorted ``v``."""
     lo, hi = 0, v.size
     while lo < hi:
         mid = (lo + hi) // 2
@@ -87,6 +95,7 @@ def search_right(v, x):  # np.searchsorted(v, x, side="right")
 
 @numba.njit(cache=True, inline="always")
 def search_left(v, x):  # np.searchsorted(v, x, side="left")
+    """``np.searchsorted(v, x, side="left")`` on the sorted ``v``."""
     lo, hi = 0, v.size
     while lo < hi:
         mid = (lo + hi) // 2
@@ -99,4 +108,5 @@ def search_left(v, x):  # np.searchsorted(v, x, side="left")
 
 @numba.njit(cache=True, inline="always")
 def clip01(x):  # np.clip(x, 0.0, 1.0)
+    """``np.clip(x, 0.0, 1.0)`` of one float (nan stays nan)."""
     return np_min(np_max(x, 0.0), 1.0)

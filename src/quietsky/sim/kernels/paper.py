@@ -14,6 +14,10 @@ def paper_noise(
     act, alt, target, layer, zi, zb_vport, zb_link, n_vport, layer_energy, ambient,
     zone_sum, zone_count, npd,
 ):  # fmt: skip
+    """The zone-noise sample of ``recorder.record_paper_samples``: each acting aircraft's
+    :func:`~quietsky.metrics.paper_energy` (level ones from ``layer_energy``) summed per zone, then
+    each zone's increase over ``ambient`` (dB, when > 0) added to ``zone_sum`` and counted in
+    ``zone_count``."""
     E, W = act.shape
     Z = zone_sum.shape[1]
     m_to_ft, gate, a_, b_, c_ = npd[0], npd[1], npd[2], npd[3], npd[4]

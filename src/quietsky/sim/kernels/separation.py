@@ -31,6 +31,9 @@ def clean_los(
     pe, pi, pj, idx, act, row, k_last, x0, y0, alt0, ux, uy, tas0, xp, yp, altp,
     cand_los, los_events, los_seconds, min_sep, dt, S, d_los,
 ):  # fmt: skip
+    """``recorder.record_clean_los`` for the pairs ``(pe, pi, pj)``: continuous LOS over the ``S``
+    substeps adds onsets to ``los_events``, seconds to ``los_seconds`` and lowers ``min_sep`` (m);
+    ``cand_los[idx]`` carries each pair's LOS state into the next step."""
     E = los_events.shape[0]
     seconds = np.zeros(E)
     d_los2 = d_los * d_los
@@ -315,7 +318,7 @@ def paper_intruder_keep(
     fo, ft, d, A, route, s_m, leg, x, y, zone_iv, zb_link, link_reverse, route_length, goal_m,
     los_m, suffix, route_segs, route_first, leg_last, leg_end_xy, route_legs_xy,
 ):  # fmt: skip
-    """:func:`quietsky.env.observation.paper_intruder_filter` over directed pairs of flat slot
+    """:func:`quietsky.env.pairs.paper_intruder_filter` over directed pairs of flat slot
     indices (flat state arrays)."""
     keep = np.zeros(fo.size, dtype=np.bool_)
     for k in range(fo.size):

@@ -19,15 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from quietsky.errors import DataError
-from quietsky.experiments.cells import (
-    BASELINE_KEYS,
-    SWEEP_KEYS,
-    Cell,
-    SweepConfig,
-    SweepError,
-    cells_of,
-)
 from quietsky.experiments.stats import summarize
+from quietsky.experiments.sweep.cells import Cell, cells_of
+from quietsky.experiments.sweep.config import BASELINE_KEYS, SWEEP_KEYS, SweepConfig, SweepError
 from quietsky.io import (
     atomic_write_bytes,
     atomic_write_csv,

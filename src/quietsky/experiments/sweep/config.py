@@ -9,14 +9,15 @@ a directory (0.3 and 0.3000001 are ``rho0.3`` and ``rho0.3000001``).
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
+from quietsky.env.reward import ENERGY_TERMS
 from quietsky.errors import DataError, QuietskyError
-from quietsky.io import file_sha256, read_json_file
+from quietsky.io import read_json_file
 from quietsky.limits import MAX_EPISODES, MAX_SEEDS, MAX_SWEEP_CELLS
 from quietsky.policies import BASELINES
 
@@ -72,39 +73,61 @@ def parse_rho_range(text: str) -> tuple[float, ...]:
 
 @dataclass(frozen=True)
 class SweepConfig:
+    """What a sweep trains and evaluates (sweep.json holds it)."""
+
+    #: the allowed values of the fields that have a fixed set
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {
+        "source": SOURCES,
+        "energy_term": ENERGY_TERMS,
+    }
+
     rhos: tuple[float, ...]
+    """the rho grid: one policy per rho (and seed)"""
     seeds: int = 3
+    """training seeds per rho"""
     preset: str = "fast"
+    """PPO preset: fast or paper"""
     env_preset: str = "default"
+    """env preset: default, paper, rich, risk or rich-risk"""
     scenario: str = "south-austin"
-    train_updates: int = 250  # PPO updates per cell (a deterministic budget)
+    """built-in name (south-austin, lakeside) or path to a scenario .toml"""
+    train_updates: int = 250
+    """PPO updates per (rho, seed) cell (a deterministic budget)"""
     eval_episodes: int = 100
+    """evaluation episodes per policy"""
     eval_seed: int = 20250117
+    """first seed of the evaluation episodes, the same for every policy"""
     baselines: tuple[str, ...] = BASELINES
+    """the baselines evaluated next to the learned policies"""
     eval_modes: tuple[str, ...] = EVAL_MODES
-    # "train": train every cell; "pretrained": evaluate the policies shipped with the package
-    # (one per rho, the seed recorded in their index) instead of training.
+    """how the learned policies are evaluated: sampled, greedy or both"""
     source: str = "train"
-    # also train one rho-conditioned policy per seed (rho uniform on [min, max] of rhos) and
-    # evaluate it at every rho of the grid, on the same episodes as the per-rho policies
+    """train: train every cell; pretrained: evaluate the policies shipped with the package (one
+    per rho, the seed recorded in their index) instead of training"""
     conditioned: bool = False
-    # PPO updates of each conditioned policy (None: train_updates)
+    """also one rho-conditioned policy per seed (rho uniform on the grid's range), evaluated at
+    every rho of the grid on the same episodes as the per-rho policies"""
     conditioned_updates: int | None = None
-    # the list each conditioned policy draws its training rho from, a value given twice drawn
-    # twice as often (None: uniform on [min, max] of rhos)
+    """PPO updates of each rho-conditioned policy; None: train_updates"""
     conditioned_rhos: tuple[float, ...] | None = None
-    # keep best.pt every this many updates (cells/<cell>/snapshots/) for learning curves
+    """the list each rho-conditioned policy draws its training rho from, a value given twice
+    drawn twice as often (None: uniform on the grid's range)"""
     snapshot_every: int | None = None
-    # ground-delay DCB of every cell's env (quietsky.dcb): headway (s) at every node, 0 = off;
-    # per-node overrides; rolling re-plan interval (s), 0 = the static plan
+    """keep each cell's best.pt every this many updates (cells/<cell>/snapshots/; a multiple
+    of the preset's evaluation interval, 10 for fast) for learning curves (quietsky curve)"""
     dcb_headway_s: float = 0.0
+    """ground-delay DCB of every cell's env (quietsky.dcb): headway (s) at every node; 0: off"""
     dcb_nodes: tuple[tuple[str, float], ...] = ()
+    """per-node DCB headways overriding it: (name, s) pairs"""
     dcb_replan_s: float = 0.0
-    # the energy axis of a 2-D weight grid: one cell per (rho, w_E, seed) with the weights
-    # (rho, w_E, 1 - rho - w_E) on the simplex (points off it are skipped); "per-climb": the
-    # fixed penalty per climb (w_E 0.05), every rho
+    """rolling DCB re-plan interval (s); 0: the static plan"""
     energy_weights: tuple[float, ...] = (0.0,)
+    """the energy axis of a 2-D weight grid: one cell per (rho, w_E, seed) with the weights
+    (rho, w_E, 1 - rho - w_E) on the simplex (points off it are skipped; the separation weight
+    is the rest); 0 alone: no energy term"""
     energy_term: str = "power"
+    """power: battery energy above level flight; per-climb: the fixed penalty of 0.05 per climb
+    (energy weights 0.05), at every rho"""
 
     def __post_init__(self) -> None:
         from quietsky.agent.ppo import PPO_PRESETS
@@ -242,70 +265,6 @@ class SweepConfig:
         return cls(**d)
 
 
-@dataclass(frozen=True)
-class Cell:
-    kind: str  # "train" | "baseline" | "conditioned"
-    rho: float | None = None
-    seed: int | None = None
-    baseline: str | None = None
-    energy: float = 0.0  # w_E of the reward's energy term (the 2-D weight grid)
-
-    @property
-    def name(self) -> str:
-        if self.kind == "train":
-            we = f"-we{rho_text(self.energy)}" if self.energy else ""
-            return f"rho{rho_text(self.rho)}{we}-seed{self.seed}"
-        if self.kind == "conditioned":
-            return f"conditioned-seed{self.seed}"
-        return self.baseline
-
-    def path(self, out: Path) -> Path:
-        if self.kind in ("train", "conditioned"):
-            return out / "cells" / self.name
-        return out / "baselines" / f"{self.baseline}.json"
-
-    def updates(self, cfg: SweepConfig) -> int:
-        """This cell's training budget in PPO updates."""
-        if self.kind == "conditioned" and cfg.conditioned_updates is not None:
-            return cfg.conditioned_updates
-        return cfg.train_updates
-
-    def evaluations(self, cfg: SweepConfig) -> list[tuple[str, float, str]]:
-        """(mode, rho, file name) of each evaluation of a learned cell: one per mode, or for
-        a conditioned cell one per mode and rho of the grid."""
-        if self.kind == "conditioned":
-            return [
-                (m, r, f"eval-{m}-rho{rho_text(r)}.json") for r in cfg.rhos for m in cfg.eval_modes
-            ]
-        return [(m, self.rho, f"eval-{m}.json") for m in cfg.eval_modes]
-
-    def done(self, out: Path) -> bool:
-        """Finished: a baseline's file holds its evaluation; a training cell's ``done.json``
-        names the SHA-256 of the ``best.pt`` and of each evaluation file that are there now.
-        A damaged file means not finished: the sweep redoes the cell."""
-        p = self.path(out)
-        if self.kind == "baseline":
-            try:
-                read_json_file(p, "baseline evaluation", BASELINE_KEYS)
-            except DataError:
-                return False
-            return True
-        try:
-            done = json.loads((p / "done.json").read_text())
-            if not isinstance(done, dict):
-                return False
-            if done.get("checkpoint_sha256") != file_sha256(p / "best.pt"):
-                return False
-            evals = done.get("evals") or {}
-            return bool(evals) and all(
-                # keys are file names (older sweeps: evaluation modes)
-                file_sha256(p / (k if k.endswith(".json") else f"eval-{k}.json")) == sha
-                for k, sha in evals.items()
-            )
-        except (OSError, ValueError):
-            return False
-
-
 #: what a sweep record (sweep.json) and a baseline's evaluation file must hold
 SWEEP_KEYS = ("rhos", "baselines", "eval_modes")
 BASELINE_KEYS = ("policy", "rho", "seed", "episodes")
@@ -326,21 +285,3 @@ def read_sweep_config(out: str | Path) -> SweepConfig:
         raise DataError(
             f"{marker}: not a sweep record quietsky can read ({e}); it was damaged or edited"
         ) from None
-
-
-def recorded_sha(path: Path) -> str | None:
-    """The ``checkpoint_sha256`` an evaluation file records (None if it is missing or
-    damaged: the evaluation is then redone)."""
-    try:
-        blob = json.loads(Path(path).read_text())
-    except (OSError, ValueError):
-        return None
-    return blob.get("checkpoint_sha256") if isinstance(blob, dict) else None
-
-
-def cells_of(cfg: SweepConfig) -> list[Cell]:
-    train = [
-        Cell("train", rho, seed, energy=w) for seed in range(cfg.seeds) for rho, w in cfg.grid()
-    ]
-    cond = [Cell("conditioned", None, seed) for seed in range(cfg.seeds)] if cfg.conditioned else []
-    return [Cell("baseline", baseline=b) for b in cfg.baselines] + train + cond

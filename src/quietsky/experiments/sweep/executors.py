@@ -14,19 +14,22 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import as_completed
 from pathlib import Path
 
-from quietsky.experiments.cells import Cell, SweepConfig, SweepError
+from quietsky.experiments.sweep.cells import Cell
+from quietsky.experiments.sweep.config import SweepConfig, SweepError
 from quietsky.procs import process_pool
 
 BACKENDS = ("local", "ray")
 RAY_MISSING = (
-    "--backend ray needs Ray: pip install 'quietsky[ray]' (or pip install ray), or use "
-    "--backend local"
+    "--executor ray needs Ray: pip install 'quietsky[ray]' (or pip install ray), or use "
+    "--executor local"
 )
 
 CellFn = Callable[..., dict]
 
 
 def workers_for(requested: int | None, n_cells: int) -> int:
+    """Worker processes for ``n_cells`` cells: ``requested`` (default: the CPU count), at
+    most one per cell, at least one."""
     cpus = os.cpu_count() or 1
     return max(1, min(requested or cpus, n_cells))
 
@@ -67,6 +70,8 @@ def run_ray(
     on_done: Callable[[dict], None] | None,
     **kw,
 ) -> None:
+    """Run ``fn(cell, cfg, out, 1, **kw)`` for every cell as Ray tasks (one CPU each) on the
+    cluster at ``address`` (None: a local one); ``on_done`` as each finishes."""
     try:
         import ray
     except ImportError:

@@ -1,4 +1,5 @@
-"""Run N episodes of a policy on a scenario, batched over E envs, and collect their metrics.
+"""The one episode loop: N episodes of a policy on a scenario, batched over E envs, with their
+metrics, and an ``on_step`` hook for whatever else a caller records (trajectories).
 
 Episodes run in :class:`~quietsky.env.vector.VectorEnv` (so baselines and learned policies go
 through exactly the same simulation, observations, rewards and metrics). Each episode k draws
@@ -19,6 +20,10 @@ import numpy as np
 
 from quietsky.env.vector import EnvConfig, VectorEnv
 from quietsky.network import Network
+from quietsky.viz.trajectory import Trajectory, TrajectoryRecorder
+
+#: called after the reset (``k = 0``, ``info`` None) and after every step ``k`` with the step's info
+OnStep = Callable[[VectorEnv, int, "dict | None"], None]
 
 
 @dataclass
@@ -44,9 +49,12 @@ def run_episodes(
     env_config: EnvConfig | None = None,
     on_episode: Callable[[EpisodeRecord], None] | None = None,
     indices: Sequence[int] | None = None,
+    on_step: OnStep | None = None,
 ) -> list[EpisodeRecord]:
     """Run ``episodes`` episodes (or only those of ``indices``); ``on_episode`` is called as each
-    one finishes. With the BlueSky backend, ``num_envs`` > 1 runs that many processes."""
+    one finishes, ``on_step`` after the reset and after every step (in this process: not with
+    the BlueSky backend's processes). With the BlueSky backend, ``num_envs`` > 1 runs that many
+    processes."""
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     if num_envs < 1:
@@ -54,11 +62,13 @@ def run_episodes(
     env_config = env_config or EnvConfig()
     todo = list(range(episodes)) if indices is None else list(indices)
     if env_config.backend == "bluesky" and min(num_envs, len(todo)) > 1:
+        if on_step is not None:
+            raise ValueError("on_step needs the episodes in this process: num_envs=1 for BlueSky")
         return _run_processes(net, policy, episodes, seed, num_envs, env_config, on_episode, todo)
     E = min(num_envs, len(todo))
     env = VectorEnv(env_config, E, network=net, autoreset=False)
     try:
-        return _run(env, net, policy, episodes, seed, on_episode, todo)
+        return _run(env, net, policy, episodes, seed, on_episode, todo, on_step)
     finally:
         env.close()
 
@@ -82,7 +92,7 @@ def _run_processes(net, policy, episodes, seed, num_envs, env_config, on_episode
     return records
 
 
-def _run(env, net, policy, episodes, seed, on_episode, todo) -> list[EpisodeRecord]:
+def _run(env, net, policy, episodes, seed, on_episode, todo, on_step) -> list[EpisodeRecord]:
     E = env.num_envs
     if hasattr(policy, "bind"):  # planners that read the world state (quietsky.planning)
         policy.bind(env)
@@ -94,8 +104,14 @@ def _run(env, net, policy, episodes, seed, on_episode, todo) -> list[EpisodeReco
     counts = np.zeros(E)
     queue = list(todo[E:])
     done: dict[int, EpisodeRecord] = {}
+    k_step = 0
+    if on_step is not None:
+        on_step(env, k_step, None)
     while len(done) < len(todo):
         obs, rew, _, _, info = env.step(policy.act(obs))
+        k_step += 1
+        if on_step is not None:
+            on_step(env, k_step, info)
         acted = info["acted"]
         totals[:, 0] += rew.sum(axis=1)
         totals[:, 1] += np.where(acted, info["reward_noise"], 0.0).sum(axis=1)
@@ -138,3 +154,19 @@ def _run(env, net, policy, episodes, seed, on_episode, todo) -> list[EpisodeReco
             obs = env.reset_envs(restart)
             policy.reset(restart, new_seeds)
     return [done[k] for k in todo]
+
+
+def record_episode(
+    net: Network,
+    policy,
+    seed: int = 0,
+    env_config: EnvConfig | None = None,
+    policy_name: str = "",
+) -> tuple[Trajectory, dict]:
+    """Run one episode of ``policy`` and record it (:class:`TrajectoryRecorder` as the loop's
+    ``on_step``); returns (trajectory, the env's episode result)."""
+    cfg = env_config or EnvConfig()
+    rec = TrajectoryRecorder(net)
+    run_episodes(net, policy, 1, seed, 1, cfg, on_step=rec)
+    meta = rec.meta(policy_name or getattr(policy, "name", "policy"), seed, cfg)
+    return rec.trajectory(meta), rec.result

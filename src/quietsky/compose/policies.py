@@ -1,4 +1,5 @@
-"""One resolver from a policy name to everything a run needs: policy, env, network, label.
+"""Policy names resolved: to a policy (:func:`resolve_policy`), and to everything a run needs:
+policy, env, network, label (:func:`resolve_run`).
 
 A policy is named by a baseline (``always-climb``), a checkpoint path (``runs/x/best.pt``) or a
 shipped policy (``pretrained:rho=0.3``). A learned policy brings its own env configuration (the
@@ -10,12 +11,42 @@ one it was trained in); the caller may move it to another scenario, timing, ρ o
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, cast
 
 from quietsky.env.vector import EnvConfig
 from quietsky.errors import ConfigError
-from quietsky.network import Network, build_network
-from quietsky.policies import BASELINES, make_policy
-from quietsky.scenario import load_scenario
+from quietsky.network import Network, load_network
+from quietsky.policies import BASELINES, Policy, make_baseline
+from quietsky.policies.baselines import ClimbIfWorthIt
+
+
+def resolve_policy(
+    name: str, net: Network, greedy: bool = False, device: str = "cpu", threads: int | None = None
+) -> Policy:
+    """A baseline by name, a learned policy from a checkpoint path (``runs/x/best.pt``), a
+    shipped one (``pretrained:rho=0.3``) or a planned one (``plan:PLAN.json``,
+    ``rh-plan[:...]``); ``threads`` (None: auto) for learned ones."""
+    if name.startswith("pretrained:") or name.endswith(".pt"):
+        from quietsky.agent.policy import load_policy
+
+        return load_policy(
+            learned_policy_path(name), greedy=greedy, device=device, threads=threads
+        )[0]
+    if name.split(":")[0] == "rh-plan":
+        from quietsky.planning.receding import parse_rh_plan
+
+        return parse_rh_plan(name, net)
+    if name.startswith("plan:"):
+        from quietsky.planning.plan import PlanPolicy
+
+        return PlanPolicy(name[len("plan:") :], net)
+    if name in BASELINES or name.split(":")[0] == "climb-if-worth-it":
+        return make_baseline(name, net)
+    raise ConfigError(
+        f"unknown policy {name!r}; expected one of {', '.join(BASELINES)}, "
+        "climb-if-worth-it[:rho=R,energy=W], plan:PLAN.json, rh-plan[:method=M,info=I], "
+        "a checkpoint (.pt) or pretrained:rho=R"
+    )
 
 
 @dataclass
@@ -40,7 +71,7 @@ def resolve_run(
 ) -> ResolvedRun:
     """``name`` -> policy, env configuration, network and a label; overrides apply to the
     policy's env (None keeps it: the checkpoint's, or the defaults for baselines)."""
-    changes = {"backend": backend}
+    changes: dict[str, Any] = {"backend": backend}
     if scenario:
         changes["scenario"] = scenario
     if timing:
@@ -51,11 +82,11 @@ def resolve_run(
         changes["rho"] = rho
     if name in BASELINES or name.startswith("plan:") or name.split(":")[0] == "rh-plan":
         env_config = EnvConfig().with_(**changes)
-        net = build_network(load_scenario(env_config.scenario))
-        return ResolvedRun(make_policy(name, net), env_config, net, name, False)
+        net = load_network(env_config.scenario)
+        return ResolvedRun(resolve_policy(name, net), env_config, net, name, False)
     if name.split(":")[0] == "climb-if-worth-it":  # a rule with weights: the env reports them
-        net = build_network(load_scenario(changes.get("scenario", EnvConfig().scenario)))
-        policy = make_policy(name, net)
+        net = load_network(changes.get("scenario", EnvConfig().scenario))
+        policy = cast(ClimbIfWorthIt, resolve_policy(name, net))
         weights = {"rho": policy.rho, "energy_weight": policy.energy_weight}
         env_config = EnvConfig().with_(**{**weights, **changes})
         return ResolvedRun(policy, env_config, net, policy.name, False)
@@ -69,7 +100,7 @@ def resolve_run(
     if env_config.rho_choices is not None:  # conditioned: evaluated at one rho (default: its own)
         env_config = env_config.at_rho(changes.get("rho", env_config.rho))
     env_config = env_config.with_(**changes)
-    net = build_network(load_scenario(env_config.scenario))
+    net = load_network(env_config.scenario)
     return ResolvedRun(
         policy, env_config, net, f"{name} ({'greedy' if greedy else 'sampled'})", True
     )

@@ -1,0 +1,1 @@
+"""The batched flight simulator: state, motion models, traffic, neighbour list, recorders."""
