@@ -7,6 +7,7 @@ to degrees, so tests can reason in metres.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -136,6 +137,29 @@ def quietsky_cmd() -> list[str]:
         return [str(exe)]
     found = shutil.which("quietsky")
     return [found] if found else [sys.executable, "-m", "quietsky.cli"]
+
+
+class CliResult(NamedTuple):
+    """A CLI run: exit status and output (named as in ``subprocess.CompletedProcess``)."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def quietsky_process(
+    *args, via: str = "script", timeout: float = 300, env=None, cwd=None
+) -> CliResult:
+    """``quietsky ARGS`` in a subprocess: the console script (``via="script"``) or
+    ``python -m quietsky.cli`` (``via="module"``). The ``run_cli`` fixture wraps it."""
+    import subprocess
+    import sys
+
+    cmd = quietsky_cmd() if via == "script" else [sys.executable, "-m", "quietsky.cli"]
+    p = subprocess.run(
+        [*cmd, *map(str, args)], capture_output=True, text=True, timeout=timeout, env=env, cwd=cwd
+    )
+    return CliResult(p.returncode, p.stdout, p.stderr)
 
 
 def train_args(scenario, out, updates: int = 2, rho: float = 0.5) -> list[str]:

@@ -38,7 +38,7 @@ def city(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def crossing_path(tmp_path_factory):
+def crossing_scenario(tmp_path_factory):
     """The two-route crossing scenario (tests/builders.crossing_toml) as a file."""
     from tests.builders import crossing_toml
 
@@ -47,13 +47,45 @@ def crossing_path(tmp_path_factory):
     return p
 
 
+@pytest.fixture
+def run_cli(capsys):
+    """``run_cli(*args)``: run ``quietsky ARGS``, return ``(returncode, stdout, stderr)``
+    (a :class:`tests.builders.CliResult`).
+
+    ``via="main"`` (default) runs ``quietsky.cli.main`` in this process (argparse's exits give
+    the status; the output is what capsys captured); ``via="script"`` runs the installed console
+    script and ``via="module"`` ``python -m quietsky.cli`` in a subprocess (``timeout``, ``env``
+    and ``cwd`` go to it). ``check=True`` asserts exit status 0, showing the output if not.
+    """
+    from tests.builders import CliResult, quietsky_process
+
+    def run(*args, via="main", check=False, **kw):
+        if via == "main":
+            from quietsky.cli import main
+
+            assert not kw, f"{sorted(kw)}: for a subprocess only"
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as e:  # argparse errors
+                code = 0 if e.code is None else e.code
+            out, err = capsys.readouterr()
+            res = CliResult(code, out, err)
+        else:
+            res = quietsky_process(*args, via=via, **kw)
+        if check:
+            assert res.returncode == 0, res.stdout + res.stderr
+        return res
+
+    return run
+
+
 @pytest.fixture(scope="session")
-def tiny_checkpoint(tmp_path_factory, crossing_path):
+def tiny_checkpoint(tmp_path_factory, crossing_scenario):
     """``best.pt`` of a 2-update training run on the crossing scenario (one thread)."""
     from quietsky.agent.ppo import Budget, make_train_config
     from quietsky.experiments.train import run_training
 
-    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=str(crossing_path))
+    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=str(crossing_scenario))
     out = tmp_path_factory.mktemp("tiny-run")
     run_training(cfg, out, Budget(updates=2))
     return out / "best.pt"

@@ -13,10 +13,9 @@ import quietsky
 
 SRC = Path(quietsky.__file__).resolve().parent
 
-#: package-level loops (strongly connected sets of packages) that still exist
-KNOWN_LOOPS = {
-    frozenset({"agent", "policies", "env", "bluesky", "viz", "experiments", "planning"}),
-}
+#: package-level loops (strongly connected sets of packages) that still exist (none since the
+#: composition root, quietsky.compose; pyproject.toml's import-linter contracts check the layers)
+KNOWN_LOOPS: set[frozenset] = set()
 
 #: leaf modules: they import no other first-party module
 LEAVES = {"units", "errors", "npd"}
@@ -85,7 +84,7 @@ def test_no_new_package_loops():
 
 def test_the_core_layers_do_not_import_upwards():
     graph = package_graph()
-    above = {"env", "agent", "policies", "experiments", "cli", "viz", "bluesky", "bench"}
+    above = {"env", "agent", "policies", "experiments", "cli", "viz", "bluesky", "bench", "compose"}
     for low in ("sim", "network", "scenario", "noise", "npd", "energy", "metrics", "atmosphere",
                 "geometry", "segments", "dcb"):  # fmt: skip
         assert not graph[low] & above, f"{low} imports {sorted(graph[low] & above)}"

@@ -1,7 +1,6 @@
 """One policy for every rho (issue 14 item 2): rho as an input, drawn per env and episode."""
 
 import json
-import subprocess
 
 import numpy as np
 import pytest
@@ -9,18 +8,10 @@ import pytest
 from quietsky.env import ENV_ID, make
 from quietsky.errors import ConfigError
 from quietsky.experiments.sweep import SweepConfig, SweepResults, run_sweep
-from tests.builders import crossing_toml, quietsky_cmd
 
 
-@pytest.fixture(scope="module")
-def crossing(tmp_path_factory):
-    p = tmp_path_factory.mktemp("scn") / "crossing.toml"
-    p.write_text(crossing_toml())
-    return str(p)
-
-
-def test_each_env_draws_its_rho_per_episode_and_the_reward_uses_it(crossing):
-    kw = {"scenario": crossing, "rho_input": True, "rho_range": (0.2, 0.8)}
+def test_each_env_draws_its_rho_per_episode_and_the_reward_uses_it(crossing_scenario):
+    kw = {"scenario": str(crossing_scenario), "rho_input": True, "rho_range": (0.2, 0.8)}
     env = make(ENV_ID, num_envs=3, **kw)
     obs, _ = env.reset(seed=5)
     rhos = env.rho.copy()
@@ -47,21 +38,27 @@ def test_each_env_draws_its_rho_per_episode_and_the_reward_uses_it(crossing):
     assert len(seen) >= 2  # new episodes, new rho
 
 
-def test_bad_rho_ranges(crossing):
+def test_bad_rho_ranges(crossing_scenario):
     with pytest.raises(ConfigError, match="rho_range needs rho_input"):
-        make(ENV_ID, scenario=crossing, rho_range=(0.0, 1.0))
+        make(ENV_ID, scenario=str(crossing_scenario), rho_range=(0.0, 1.0))
     with pytest.raises(ConfigError, match="0 <= lo <= hi <= 1"):
-        make(ENV_ID, scenario=crossing, rho_input=True, rho_range=(0.5, 1.5))
+        make(ENV_ID, scenario=str(crossing_scenario), rho_input=True, rho_range=(0.5, 1.5))
     with pytest.raises(ConfigError, match="rho_values needs rho_input"):
-        make(ENV_ID, scenario=crossing, rho_values=(0.0, 1.0))
+        make(ENV_ID, scenario=str(crossing_scenario), rho_values=(0.0, 1.0))
     with pytest.raises(ConfigError, match="numbers in \\[0, 1\\]"):
-        make(ENV_ID, scenario=crossing, rho_input=True, rho_values=(0.0, 2.0))
+        make(ENV_ID, scenario=str(crossing_scenario), rho_input=True, rho_values=(0.0, 2.0))
     with pytest.raises(ConfigError, match="not both"):
-        make(ENV_ID, scenario=crossing, rho_input=True, rho_range=(0, 1), rho_values=(0.5,))
+        make(
+            ENV_ID,
+            scenario=str(crossing_scenario),
+            rho_input=True,
+            rho_range=(0, 1),
+            rho_values=(0.5,),
+        )
 
 
-def test_a_rho_list_is_drawn_from_with_its_repeats_as_weights(crossing):
-    kw = {"scenario": crossing, "rho_input": True, "rho_values": (0.0, 0.0, 0.0, 0.3)}
+def test_a_rho_list_is_drawn_from_with_its_repeats_as_weights(crossing_scenario):
+    kw = {"scenario": str(crossing_scenario), "rho_input": True, "rho_values": (0.0, 0.0, 0.0, 0.3)}
     env = make(ENV_ID, num_envs=64, **kw)
     env.reset(seed=2)
     assert set(env.rho) <= {0.0, 0.3}
@@ -132,53 +129,49 @@ def test_rho_arguments_parse_a_value_a_range_or_a_list():
 
 
 @pytest.mark.slow
-def test_train_a_range_and_evaluate_at_any_rho(crossing, tmp_path):
-    q = quietsky_cmd()
+def test_train_a_range_and_evaluate_at_any_rho(crossing_scenario, tmp_path, run_cli):
+    scn = crossing_scenario
     run = tmp_path / "cond"
-    r = subprocess.run(
-        [*q, "train", "--rho", "0:1", "--scenario", crossing, "--updates", "2", "--threads",
-         "1", "--out", str(run), "--quiet"],
-        capture_output=True, text=True, timeout=300,
+    r = run_cli(
+        "train", "--rho", "0:1", "--scenario", scn, "--updates", "2", "--threads", "1", "--out",
+        run, "--quiet", via="script",
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["env"]["rho_input"] is True and cfg["env"]["rho_range"] == [0.0, 1.0]
     out = {}
     for rho in ("0", "1"):
-        r = subprocess.run(
-            [*q, "evaluate", "--policy", str(run / "last.pt"), "--rho", rho, "--episodes", "1",
-             "--threads", "1", "--out", str(tmp_path / f"ev{rho}")],
-            capture_output=True, text=True, timeout=300,
+        r = run_cli(
+            "evaluate", "--policy", run / "last.pt", "--rho", rho, "--episodes", "1", "--threads",
+            "1", "--out", tmp_path / f"ev{rho}", via="script",
         )  # fmt: skip
         assert r.returncode == 0, r.stderr
         assert f"rho {rho}" in r.stdout
         out[rho] = r.stdout
-    bad = subprocess.run([*q, "train", "--rho", "1:0"], capture_output=True, text=True)
+    bad = run_cli("train", "--rho", "1:0", via="script")
     assert bad.returncode == 2 and "LO < HI" in bad.stderr
     run = tmp_path / "list"
-    r = subprocess.run(
-        [*q, "train", "--rho", "0,0,0.5", "--scenario", crossing, "--updates", "10", "--threads",
-         "1", "--snapshot-every", "10", "--out", str(run), "--quiet"],
-        capture_output=True, text=True, timeout=300,
+    r = run_cli(
+        "train", "--rho", "0,0,0.5", "--scenario", scn, "--updates", "10", "--threads", "1",
+        "--snapshot-every", "10", "--out", run, "--quiet", via="script",
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["env"]["rho_values"] == [0.0, 0.0, 0.5] and cfg["ppo"]["norm_adv_by"] == "env"
     assert cfg["ppo"]["rho_knots"] == [0.0, 0.5]  # the list's own values
     assert (run / "snapshots" / "best-u000010.pt").exists()
-    bad = subprocess.run(
-        [*q, "train", "--rho", "0", "--scenario", crossing, "--updates", "1", "--snapshot-every",
-         "7", "--out", str(tmp_path / "bad")],
-        capture_output=True, text=True, timeout=300,
+    bad = run_cli(
+        "train", "--rho", "0", "--scenario", scn, "--updates", "1", "--snapshot-every", "7",
+        "--out", tmp_path / "bad", via="script",
     )  # fmt: skip
     assert bad.returncode == 2 and "multiple of the preset's eval_every" in bad.stderr
     assert not (tmp_path / "bad").exists()
 
 
 @pytest.mark.slow
-def test_a_conditioned_study_cell(crossing, tmp_path):
+def test_a_conditioned_study_cell(crossing_scenario, tmp_path):
     cfg = SweepConfig(
-        rhos=(0.0, 0.5, 1.0), seeds=1, scenario=crossing, train_updates=1, eval_episodes=2,
+        rhos=(0.0, 0.5, 1.0), seeds=1, scenario=str(crossing_scenario), train_updates=1, eval_episodes=2,
         conditioned=True, baselines=("always-climb", "hold-lowest"),
     )  # fmt: skip
     run_sweep(cfg, tmp_path, backend="local", workers=1)

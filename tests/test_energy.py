@@ -128,10 +128,10 @@ def _fly(path, action):
 
 
 @pytest.mark.parametrize("action, layer", [(1, 0), (2, -1)])
-def test_vertical_energy_is_m_g_h_over_eta_per_aircraft(crossing_path, action, layer):
+def test_vertical_energy_is_m_g_h_over_eta_per_aircraft(crossing_scenario, action, layer):
     """hold-lowest (1) climbs only from the ground to the lowest layer, always-climb (2) to the
     top one: the energy above level flight of every aircraft is exactly W h / eta."""
-    net, sim = _fly(crossing_path, action)
+    net, sim = _fly(crossing_scenario, action)
     ms = sim.metrics
     expected = P.weight_n * net.layers_m[layer] / P.efficiency
     np.testing.assert_allclose(ms.energy_change_j, expected, rtol=1e-9)
@@ -148,11 +148,11 @@ def test_vertical_energy_is_m_g_h_over_eta_per_aircraft(crossing_path, action, l
     np.testing.assert_allclose(level_kwh, cruise, rtol=0.1)
 
 
-def test_a_checkpointed_env_without_energy_fields_restores_them_empty(crossing_path):
+def test_a_checkpointed_env_without_energy_fields_restores_them_empty(crossing_scenario):
     from quietsky.env.vector import EnvConfig, VectorEnv
     from quietsky.metrics import LATER_METRICS
 
-    env = VectorEnv(EnvConfig(scenario=str(crossing_path)), 2)
+    env = VectorEnv(EnvConfig(scenario=str(crossing_scenario)), 2)
     env.reset(seed=0)
     for _ in range(30):
         env.step(np.full((2, env.max_aircraft), 2))
@@ -165,11 +165,13 @@ def test_a_checkpointed_env_without_energy_fields_restores_them_empty(crossing_p
     assert env.sim.metrics.energy_j.sum() > 0
 
 
-def test_the_scenario_names_its_power_model(tmp_path, crossing_path):
+def test_the_scenario_names_its_power_model(tmp_path, crossing_scenario):
     from quietsky.scenario import ScenarioError, load_scenario
 
-    text = crossing_path.read_text()
-    assert load_scenario(str(crossing_path)).performance.power_model == "nasa-quad-6pax-electric"
+    text = crossing_scenario.read_text()
+    assert (
+        load_scenario(str(crossing_scenario)).performance.power_model == "nasa-quad-6pax-electric"
+    )
     bad = tmp_path / "bad.toml"
     bad.write_text(text.replace("[aircraft]\n", '[aircraft]\npower_model = "jetpack"\n'))
     with pytest.raises(ScenarioError, match=r"power_model.*nasa-quad-6pax-electric.*jetpack"):
@@ -180,17 +182,18 @@ def test_the_scenario_names_its_power_model(tmp_path, crossing_path):
     )
     # naming the default keeps the content hash that older runs recorded
     assert (
-        load_scenario(str(named)).content_hash() == load_scenario(str(crossing_path)).content_hash()
+        load_scenario(str(named)).content_hash()
+        == load_scenario(str(crossing_scenario)).content_hash()
     )
 
 
 # -- the energy reward term (issue 18 item 3) ------------------------------------------------------
 
 
-def _episode_terms(crossing_path, action, **env):
+def _episode_terms(crossing_scenario, action, **env):
     from quietsky.env.vector import EnvConfig, VectorEnv
 
-    v = VectorEnv(EnvConfig(scenario=str(crossing_path), **env), 1)
+    v = VectorEnv(EnvConfig(scenario=str(crossing_scenario), **env), 1)
     v.reset(seed=0)
     totals, out = [], {"noise": [], "sep": [], "energy": [], "acted": []}
     for _ in range(60):
@@ -203,16 +206,16 @@ def _episode_terms(crossing_path, action, **env):
     return np.array(totals), {k: np.array(x) for k, x in out.items()}, v
 
 
-def test_zero_energy_weight_is_the_two_weight_reward_bit_for_bit(crossing_path):
-    a, ta, _ = _episode_terms(crossing_path, 2, rho=0.3)
-    b, tb, _ = _episode_terms(crossing_path, 2, rho=0.3, energy_weight=0.0)
+def test_zero_energy_weight_is_the_two_weight_reward_bit_for_bit(crossing_scenario):
+    a, ta, _ = _episode_terms(crossing_scenario, 2, rho=0.3)
+    b, tb, _ = _episode_terms(crossing_scenario, 2, rho=0.3, energy_weight=0.0)
     assert a.tobytes() == b.tobytes()
     assert (ta["energy"] > 0).any()  # the term is measured, just not weighted
 
 
-def test_the_power_term_on_the_simplex(crossing_path):
+def test_the_power_term_on_the_simplex(crossing_scenario):
     rho, we = 0.3, 0.2
-    total, t, v = _episode_terms(crossing_path, 2, rho=rho, energy_weight=we)
+    total, t, v = _episode_terms(crossing_scenario, 2, rho=rho, energy_weight=we)
     acted = t["acted"]
     expect = np.where(
         acted, -rho * t["noise"] - we * t["energy"] - (1 - rho - we) * t["sep"], 0.0
@@ -223,9 +226,9 @@ def test_the_power_term_on_the_simplex(crossing_path):
     assert 0.9 < e.max() <= 1.0 + 1e-9 and (np.abs(e) < 1e-12).any()
 
 
-def test_the_per_climb_term_counts_climbs_begun(crossing_path):
+def test_the_per_climb_term_counts_climbs_begun(crossing_scenario):
     total, t, v = _episode_terms(
-        crossing_path, 2, rho=0.3, energy_weight=0.05, energy_term="per-climb"
+        crossing_scenario, 2, rho=0.3, energy_weight=0.05, energy_term="per-climb"
     )
     climbs = t["energy"].sum()
     assert climbs == v.sim.metrics.altitude_changes.sum() > 0  # always-climb only climbs

@@ -6,23 +6,18 @@ range, 400 m goal distance, ambient levels up to 68 dB. Each metric and CLI path
 """
 
 import json
-import subprocess
 
 import numpy as np
 import pytest
 
+from quietsky.compose import resolve_policy, run_episodes
 from quietsky.env import ENV_ID, ENV_PRESETS, make, parallel_env
 from quietsky.env.observation import ambient_scale_db
 from quietsky.env.reward import default_vertical_threshold_m
-from quietsky.experiments.simulate import run_episodes
 from quietsky.metrics import paper_gate_ft
 from quietsky.network import build_network
-from quietsky.policies import make_policy
 from quietsky.scenario import builtin_scenarios, load_scenario
 from quietsky.units import FT_TO_M
-from tests.builders import quietsky_cmd
-
-Q = quietsky_cmd()
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +27,7 @@ def lk():
 
 def scalars(net, policy, n=2, preset="default", **kw):
     cfg = ENV_PRESETS[preset].with_(scenario="lakeside", **kw)
-    return [r.scalars for r in run_episodes(net, make_policy(policy, net), n, 0, n, cfg)]
+    return [r.scalars for r in run_episodes(net, resolve_policy(policy, net), n, 0, n, cfg)]
 
 
 def test_it_is_built_in_and_unlike_south_austin(lk):
@@ -100,37 +95,32 @@ def test_a_south_austin_policy_is_at_least_as_safe_as_random_here(lk):
     policy, cfg = load_policy(resolve("pretrained:rho=0"), greedy=True, max_threads=1)
     env_cfg = cfg.env.with_(scenario="lakeside")
     learned = [r.scalars for r in run_episodes(lk, policy, 2, 0, 2, env_cfg)]
-    rand = [r.scalars for r in run_episodes(lk, make_policy("random", lk), 16, 0, 16, env_cfg)]
+    rand = [r.scalars for r in run_episodes(lk, resolve_policy("random", lk), 16, 0, 16, env_cfg)]
     mean = lambda rows, k: float(np.mean([r[k] for r in rows]))  # noqa: E731
     for k in ("clean_los_events", "paper_los_events"):
         assert mean(learned, k) <= mean(rand, k), k
 
 
-def run_cli(*args, timeout=300):
-    r = subprocess.run([*Q, *args], capture_output=True, text=True, timeout=timeout)
-    assert r.returncode == 0, r.stdout + r.stderr
-    return r.stdout
-
-
 @pytest.mark.slow
-def test_every_cli_path_runs_on_lakeside(tmp_path):
-    out = run_cli("scenario", "show", "lakeside")
+def test_every_cli_path_runs_on_lakeside(tmp_path, run_cli):
+    def cli(*args):
+        return run_cli(*args, via="script", check=True).stdout
+
+    out = cli("scenario", "show", "lakeside")
     assert "4: 800, 1300, 1800, 2300 ft" in out
-    out = run_cli(
-        "simulate", "--scenario", "lakeside", "--policy", "always-climb", "--episodes", "1"
-    )
+    out = cli("simulate", "--scenario", "lakeside", "--policy", "always-climb", "--episodes", "1")
     assert "lakeside · always-climb" in out and "share at 800 ft" in out
-    run_cli("simulate", "--scenario", "lakeside", "--episodes", "1", "--timing", "paper")
-    run_cli(
+    cli("simulate", "--scenario", "lakeside", "--episodes", "1", "--timing", "paper")
+    cli(
         "train", "--rho", "0.5", "--scenario", "lakeside", "--updates", "1", "--threads", "1",
         "--out", str(tmp_path / "run"), "--quiet",
     )  # fmt: skip
-    out = run_cli(
+    out = cli(
         "evaluate", "--policy", str(tmp_path / "run" / "last.pt"), "--episodes", "1",
         "--threads", "1",
     )  # fmt: skip
     assert "lakeside" in out
-    run_cli(
+    cli(
         "sweep", "--rho", "0", "--seeds", "1", "--updates", "1", "--episodes", "1",
         "--scenario", "lakeside", "--out", str(tmp_path / "sweep"), "--workers", "1", "--quiet",
     )  # fmt: skip
@@ -138,13 +128,13 @@ def test_every_cli_path_runs_on_lakeside(tmp_path):
     assert len(rows) > 1 and "lakeside" in json.dumps(
         json.loads((tmp_path / "sweep" / "sweep.json").read_text())
     )
-    run_cli(
+    cli(
         "replay", "--scenario", "lakeside", "--policy", "layer-by-route", "--no-gif",
         "--out", str(tmp_path / "replay"),
     )  # fmt: skip
-    run_cli(
+    cli(
         "noise-map", "--scenario", "lakeside", "--policy", "always-climb", "--grid-m", "500",
         "--out", str(tmp_path / "map"),
     )  # fmt: skip
-    run_cli("export", "bluesky", "lakeside", "--out", str(tmp_path / "lk.scn"))
+    cli("export", "bluesky", "lakeside", "--out", str(tmp_path / "lk.scn"))
     assert "CRE" in (tmp_path / "lk.scn").read_text()

@@ -44,10 +44,10 @@ def test_lock_is_exclusive_across_processes_and_reentrant_within_one(tmp_path):
 
 
 @pytest.mark.slow
-def test_two_trainings_into_one_directory(crossing_path, tmp_path):
+def test_two_trainings_into_one_directory(crossing_scenario, tmp_path, run_cli):
     out = tmp_path / "S"
     first = subprocess.Popen(
-        [*quietsky_cmd(), *train_args(crossing_path, out, updates=40, rho=0)],
+        [*quietsky_cmd(), *train_args(crossing_scenario, out, updates=40, rho=0)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -59,11 +59,8 @@ def test_two_trainings_into_one_directory(crossing_path, tmp_path):
                 break
             assert first.poll() is None and time.time() < deadline
             time.sleep(0.05)
-        p = subprocess.run(
-            [*quietsky_cmd(), *train_args(crossing_path, out, updates=7, rho=1)],
-            capture_output=True,
-            text=True,
-            timeout=120,
+        p = run_cli(
+            *train_args(crossing_scenario, out, updates=7, rho=1), via="script", timeout=120
         )
         assert p.returncode == 2, p.stderr
         assert f"in use by pid {first.pid}" in p.stderr and "another training run" in p.stderr

@@ -2,6 +2,8 @@
 
 import pytest
 import torch
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
 
 from quietsky.agent.model import D2MAVA, ModelConfig, count_parameters
 from quietsky.agent.ppo import PPO_PRESETS
@@ -34,23 +36,41 @@ def test_shapes_and_finite(model):
     assert torch.isfinite(logits).all() and torch.isfinite(value).all()
 
 
-def test_permuting_intruders_changes_nothing(model):
-    own, intr, mask = batch()
-    perm = torch.randperm(intr.shape[1], generator=torch.Generator().manual_seed(3))
+#: the model fixture is built once per test and never changed: examples may share it
+SHARED_MODEL = settings(
+    max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+
+
+@SHARED_MODEL
+@given(batch_seed=st.integers(0, 2**32 - 1), perm_seed=st.integers(0, 2**32 - 1))
+@example(batch_seed=1, perm_seed=3)  # the original case
+def test_permuting_intruders_changes_nothing(model, batch_seed, perm_seed):
+    own, intr, mask = batch(seed=batch_seed)
+    perm = torch.randperm(intr.shape[1], generator=torch.Generator().manual_seed(perm_seed))
     a = model(own, intr, mask)
     b = model(own, intr[:, perm], mask[:, perm])
     assert torch.allclose(a[0], b[0], atol=1e-6) and torch.allclose(a[1], b[1], atol=1e-6)
 
 
-def test_padded_rows_change_nothing(model):
-    own, intr, mask = batch()
+@SHARED_MODEL
+@given(
+    batch_seed=st.integers(0, 2**32 - 1),
+    fill=st.floats(-100.0, 100.0),
+    n_pad=st.integers(1, 8),
+)
+@example(batch_seed=1, fill=7.0, n_pad=5)  # the original case
+def test_padded_rows_change_nothing(model, batch_seed, fill, n_pad):
+    own, intr, mask = batch(seed=batch_seed)
     a = model(own, intr, mask)
-    garbage = torch.where(mask[..., None], intr, torch.full_like(intr, 7.0))
+    garbage = torch.where(mask[..., None], intr, torch.full_like(intr, fill))
     b = model(own, garbage, mask)
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
     # adding padded rows
-    pad = torch.rand(6, 5, 3)
-    c = model(own, torch.cat([intr, pad], 1), torch.cat([mask, torch.zeros(6, 5, dtype=bool)], 1))
+    pad = torch.rand(6, n_pad, 3)
+    c = model(
+        own, torch.cat([intr, pad], 1), torch.cat([mask, torch.zeros(6, n_pad, dtype=bool)], 1)
+    )
     assert torch.allclose(a[0], c[0], atol=1e-6) and torch.allclose(a[1], c[1], atol=1e-6)
 
 

@@ -15,14 +15,6 @@ from quietsky.agent.threads import (
 )
 from quietsky.env.vector import VectorEnv
 from quietsky.experiments.train import evaluate_model
-from tests.builders import crossing_toml
-
-
-@pytest.fixture
-def crossing(tmp_path):
-    p = tmp_path / "crossing.toml"
-    p.write_text(crossing_toml())
-    return str(p)
 
 
 @pytest.fixture(autouse=True)
@@ -57,8 +49,8 @@ def test_auto_rule_small_batches_single_threaded():
     assert auto_threads(big, row, limit=1) == 1  # a sweep cell's share of one core
 
 
-def test_policy_sets_the_threads_it_was_given(crossing):
-    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=crossing)
+def test_policy_sets_the_threads_it_was_given(crossing_scenario):
+    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=str(crossing_scenario))
     env = VectorEnv(cfg.env, 2)
     obs, _ = env.reset()
     for _ in range(30):  # until someone is airborne
@@ -75,8 +67,8 @@ def test_policy_sets_the_threads_it_was_given(crossing):
         assert torch.get_num_threads() == want, threads
 
 
-def test_trainer_evaluation_restores_the_trainer_threads(crossing):
-    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=crossing)
+def test_trainer_evaluation_restores_the_trainer_threads(crossing_scenario):
+    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=str(crossing_scenario))
     model = new_model(cfg, "cpu")
     torch.set_num_threads(2)
     ev = evaluate_model(model, cfg, episodes=1, greedy=True, seed=5)

@@ -13,10 +13,9 @@ import torch
 from quietsky.agent.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from quietsky.agent.policy import load_policy
 from quietsky.agent.ppo import Budget, make_train_config, train
-from quietsky.experiments.simulate import run_episodes
+from quietsky.compose import resolve_policy, run_episodes
 from quietsky.experiments.train import run_training
 from quietsky.network import build_network
-from quietsky.policies import make_policy
 from quietsky.scenario import load_scenario
 from tests.builders import crossing_toml, quietsky_cmd, train_args
 
@@ -24,25 +23,20 @@ Q = quietsky_cmd()
 
 
 @pytest.fixture(scope="module")
-def crossing(tmp_path_factory):
-    p = tmp_path_factory.mktemp("scn") / "crossing.toml"
-    p.write_text(crossing_toml())
-    return str(p)
-
-
-@pytest.fixture(scope="module")
-def trained(crossing, tmp_path_factory):
-    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=crossing)
+def trained(crossing_scenario, tmp_path_factory):
+    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=str(crossing_scenario))
     out = tmp_path_factory.mktemp("run")
     res = run_training(cfg, out, Budget(updates=30))
     return cfg, out, res
 
 
-def test_learns_better_than_random_after_30_updates(crossing, trained):
+def test_learns_better_than_random_after_30_updates(crossing_scenario, trained):
     cfg, out, res = trained
     assert res.updates == 30
-    net = build_network(load_scenario(crossing))
-    rand = run_episodes(net, make_policy("random", net), 8, seed=1, num_envs=8, env_config=cfg.env)
+    net = build_network(load_scenario(str(crossing_scenario)))
+    rand = run_episodes(
+        net, resolve_policy("random", net), 8, seed=1, num_envs=8, env_config=cfg.env
+    )
     r_rand = np.mean([r.scalars["return_per_aircraft"] for r in rand])
     policy, _ = load_policy(out / "best.pt", greedy=True)
     learned = run_episodes(net, policy, 8, seed=1, num_envs=8, env_config=cfg.env)
@@ -68,15 +62,15 @@ def test_run_directory(trained):
     assert len((out / "eval.csv").read_text().splitlines()) == 1 + 3  # updates 10, 20, 30
 
 
-def test_same_seed_same_weights(crossing, tmp_path):
-    cfg = make_train_config(0.5, "fast", 3, threads=1, scenario=crossing)
+def test_same_seed_same_weights(crossing_scenario, tmp_path):
+    cfg = make_train_config(0.5, "fast", 3, threads=1, scenario=str(crossing_scenario))
     a = train(cfg, tmp_path / "a", Budget(updates=3))
     b = train(cfg, tmp_path / "b", Budget(updates=3))
     wa = load_checkpoint(a.out_dir / "last.pt")["model"]
     wb = load_checkpoint(b.out_dir / "last.pt")["model"]
     assert all(torch.equal(wa[k], wb[k]) for k in wa)
     c = train(
-        make_train_config(0.5, "fast", 4, threads=1, scenario=crossing),
+        make_train_config(0.5, "fast", 4, threads=1, scenario=str(crossing_scenario)),
         tmp_path / "c",
         Budget(updates=1),
     )
@@ -85,13 +79,13 @@ def test_same_seed_same_weights(crossing, tmp_path):
 
 
 @pytest.mark.slow
-def test_resume_after_sigkill_gives_identical_weights(crossing, tmp_path):
+def test_resume_after_sigkill_gives_identical_weights(crossing_scenario, tmp_path):
     args = [
         "train",
         "--rho",
         "0.5",
         "--scenario",
-        crossing,
+        str(crossing_scenario),
         "--updates",
         "9",
         "--threads",
@@ -130,9 +124,9 @@ def test_resume_after_sigkill_gives_identical_weights(crossing, tmp_path):
     assert [r.split(",")[0] for r in csv_rows[1:]] == [str(u) for u in range(1, 10)]
 
 
-def test_resume_with_other_config_is_refused(crossing, trained):
+def test_resume_with_other_config_is_refused(crossing_scenario, trained):
     _, out, _ = trained
-    cfg = make_train_config(0.2, "fast", 0, threads=1, scenario=crossing)
+    cfg = make_train_config(0.2, "fast", 0, threads=1, scenario=str(crossing_scenario))
     with pytest.raises(CheckpointError, match="env.rho: checkpoint 0.5, now 0.2"):
         train(cfg, out, Budget(updates=31), resume=True)
 
@@ -192,70 +186,32 @@ def test_loading_never_executes_code(tmp_path):
 
 
 @pytest.mark.slow
-def test_cli_train_and_evaluate(crossing, tmp_path):
+def test_cli_train_and_evaluate(crossing_scenario, tmp_path, run_cli):
     out = tmp_path / "cli"
-    p = subprocess.run(
-        [*Q, *train_args(crossing, out)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    p = run_cli(*train_args(crossing_scenario, out), via="script")
     assert p.returncode == 0, p.stderr
     assert "trained 2 updates" in p.stdout and "best evaluation at update 2" in p.stdout
     ev = tmp_path / "ev"
-    p = subprocess.run(
-        [
-            *Q,
-            "evaluate",
-            "--policy",
-            str(out / "best.pt"),
-            "--episodes",
-            "3",
-            "--greedy",
-            "--out",
-            str(ev),
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    p = run_cli(
+        "evaluate", "--policy", out / "best.pt", "--episodes", "3", "--greedy", "--out", ev,
+        "--quiet", via="script",
+    )  # fmt: skip
     assert p.returncode == 0, p.stderr
     assert "LOS events / episode" in p.stdout and (ev / "episodes.csv").exists()
     header = (ev / "episodes.csv").read_text().splitlines()[0]
     assert "return_per_aircraft" in header and "clean_los_events" in header
-    p = subprocess.run(
-        [
-            *Q,
-            "evaluate",
-            "--policy",
-            "layer-by-route",
-            "--scenario",
-            crossing,
-            "--episodes",
-            "2",
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    p = run_cli(
+        "evaluate", "--policy", "layer-by-route", "--scenario", crossing_scenario, "--episodes",
+        "2", "--quiet", via="script",
+    )  # fmt: skip
     assert p.returncode == 0, p.stderr
     # refusing to clobber, bad checkpoints, bad arguments
-    p = subprocess.run(
-        [*Q, *train_args(crossing, out)],
-        capture_output=True,
-        text=True,
-    )
+    p = run_cli(*train_args(crossing_scenario, out), via="script")
     assert p.returncode == 2 and "pass --resume" in p.stderr
     (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
-    p = subprocess.run(
-        [*Q, "evaluate", "--policy", str(tmp_path / "bad.pt")], capture_output=True, text=True
-    )
+    p = run_cli("evaluate", "--policy", tmp_path / "bad.pt", via="script")
     assert p.returncode == 2 and "not a readable quietsky checkpoint" in p.stderr
-    p = subprocess.run(
-        [*Q, "train", "--rho", "1.5", "--updates", "1"], capture_output=True, text=True
-    )
+    p = run_cli("train", "--rho", "1.5", "--updates", "1", via="script")
     assert p.returncode == 2 and "argument --rho: expected a finite number in [0, 1]" in p.stderr
 
 
@@ -279,25 +235,25 @@ def test_resume_refuses_a_changed_scenario_unless_told(tmp_path):
         run_training(cfg, out, Budget(updates=11), resume=True, allow_scenario_change=True)
 
 
-def test_a_fresh_run_refuses_a_directory_holding_a_run(crossing, trained):
+def test_a_fresh_run_refuses_a_directory_holding_a_run(crossing_scenario, trained):
     cfg, out, _ = trained
     with pytest.raises(CheckpointError, match="already holds a run"):
         run_training(cfg, out, Budget(updates=1))
 
 
-def test_a_tiny_time_budget_still_makes_one_update(crossing, tmp_path):
-    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=crossing)
+def test_a_tiny_time_budget_still_makes_one_update(crossing_scenario, tmp_path):
+    cfg = make_train_config(0.5, "fast", 0, threads=1, scenario=str(crossing_scenario))
     res = run_training(cfg, tmp_path / "t", Budget(minutes=1e-9))
     assert res.updates == 1 and (tmp_path / "t" / "learning_curve.png").exists()
 
 
 @pytest.mark.parametrize("env_preset", ["rich", "rich-risk"])
-def test_options_beyond_the_paper_train_and_evaluate(crossing, tmp_path, env_preset):
-    cfg = make_train_config(0.0, "fast", 0, env_preset, threads=1, scenario=crossing)
+def test_options_beyond_the_paper_train_and_evaluate(crossing_scenario, tmp_path, env_preset):
+    cfg = make_train_config(0.0, "fast", 0, env_preset, threads=1, scenario=str(crossing_scenario))
     run_training(cfg, tmp_path, Budget(updates=1))
     policy, ckpt_cfg = load_policy(tmp_path / "last.pt", greedy=True, max_threads=1)
     assert policy.model.config.own_features == 9 and policy.model.config.intruder_features == 8
     assert ckpt_cfg.env.obs_features == "rich"
-    net = build_network(load_scenario(crossing))
+    net = build_network(load_scenario(str(crossing_scenario)))
     (rec,) = run_episodes(net, policy, 1, seed=0, num_envs=1, env_config=ckpt_cfg.env)
     assert rec.scalars["aircraft_done"] == net.num_aircraft

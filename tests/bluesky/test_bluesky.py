@@ -14,7 +14,7 @@ import pytest
 
 from quietsky.network import build_network
 from quietsky.scenario import load_scenario
-from tests.builders import crossing_toml, quietsky_cmd
+from tests.builders import crossing_toml
 
 try:
     import bluesky  # noqa: F401
@@ -84,10 +84,10 @@ def test_unknown_and_rejected_commands_are_reported(sess):
 @pytest.mark.slow
 def test_validate_sim_within_tolerances(sess, sa_net, policy):
     from quietsky.bluesky.validate import compare_episode, comparison_rows, format_rows
-    from quietsky.policies import make_policy
+    from quietsky.compose import resolve_policy
 
     with contextlib.redirect_stdout(io.StringIO()):
-        run = compare_episode(sa_net, lambda: make_policy(policy, sa_net), 0, None, policy)
+        run = compare_episode(sa_net, lambda: resolve_policy(policy, sa_net), 0, None, policy)
     rows, ok = comparison_rows([run])
     assert ok, format_rows(rows)
     by = {r.quantity: r for r in rows}
@@ -110,46 +110,33 @@ def test_one_bluesky_per_process(sess, sa_net):
 
 @need
 @pytest.mark.slow
-def test_several_envs_run_as_processes_with_identical_results(tmp_path):
+def test_several_envs_run_as_processes_with_identical_results(crossing_scenario):
+    from quietsky.compose import resolve_policy, run_episodes
     from quietsky.env.vector import EnvConfig
-    from quietsky.experiments.simulate import run_episodes
-    from quietsky.policies import make_policy
 
-    p = tmp_path / "crossing.toml"
-    p.write_text(crossing_toml())
+    p = crossing_scenario
     net = build_network(load_scenario(str(p)))
     cfg = EnvConfig(scenario=str(p), backend="bluesky")
     with contextlib.redirect_stdout(io.StringIO()):
-        seq = run_episodes(net, make_policy("random", net), 3, seed=5, num_envs=1, env_config=cfg)
-        par = run_episodes(net, make_policy("random", net), 3, seed=5, num_envs=2, env_config=cfg)
+        seq = run_episodes(
+            net, resolve_policy("random", net), 3, seed=5, num_envs=1, env_config=cfg
+        )
+        par = run_episodes(
+            net, resolve_policy("random", net), 3, seed=5, num_envs=2, env_config=cfg
+        )
     assert [json.dumps(r.scalars) for r in seq] == [json.dumps(r.scalars) for r in par]
 
 
 @need
 @pytest.mark.slow
-def test_learned_policy_runs_in_bluesky_end_to_end(tmp_path, tiny_checkpoint):
-    q = quietsky_cmd()
+def test_learned_policy_runs_in_bluesky_end_to_end(tmp_path, tiny_checkpoint, run_cli):
     res = {}
     for backend in ("builtin", "bluesky"):
-        r = subprocess.run(
-            [
-                *q,
-                "evaluate",
-                "--policy",
-                str(tiny_checkpoint),
-                "--episodes",
-                "2",
-                "--greedy",
-                "--backend",
-                backend,
-                "--out",
-                str(tmp_path / backend),
-                "--quiet",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
+        r = run_cli(
+            "evaluate", "--policy", tiny_checkpoint, "--episodes", "2", "--greedy",
+            "--sim-backend", backend, "--out", tmp_path / backend, "--quiet",
+            via="script", timeout=600,
+        )  # fmt: skip
         assert r.returncode == 0, r.stderr
         res[backend] = json.loads((tmp_path / backend / "summary.json").read_text())["metrics"]
     for key in ("aircraft_done", "flight_time_mean_s", "clean_median_noise_increase_db"):
@@ -157,50 +144,37 @@ def test_learned_policy_runs_in_bluesky_end_to_end(tmp_path, tiny_checkpoint):
         assert b == pytest.approx(a, rel=0.03, abs=0.3), key
 
 
-def test_missing_extra_gives_a_clear_message(tmp_path):
+def test_missing_extra_gives_a_clear_message(tmp_path, run_cli):
     fake = tmp_path / "fake"
     fake.mkdir()
     (fake / "bluesky.py").write_text("raise ImportError('not installed')\n")
     env = {**os.environ, "PYTHONPATH": f"{fake}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "quietsky.cli",
-            "simulate",
-            "--backend",
-            "bluesky",
-            "--episodes",
-            "1",
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
+    r = run_cli(
+        "simulate",
+        "--backend",  # the hidden old spelling of --sim-backend still works
+        "bluesky",
+        "--episodes",
+        "1",
+        "--quiet",
+        via="module",
         env=env,
-        timeout=300,
     )
     assert r.returncode == 2
     assert "pip install 'quietsky[bluesky]'" in r.stderr, r.stderr
-    r = subprocess.run(
-        [sys.executable, "-m", "quietsky.cli", "validate-sim"],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=300,
-    )
+    r = run_cli("validate-sim", via="module", env=env)
     assert r.returncode == 2 and "quietsky[bluesky]" in r.stderr
 
 
 @need
-def test_export_replays_a_recorded_episode(sess, tmp_path):
+def test_export_replays_a_recorded_episode(sess, tmp_path, crossing_scenario):
     from quietsky.bluesky.export import export_scenario
-    from quietsky.policies import make_policy
-    from quietsky.viz.trajectory import record_episode
+    from quietsky.compose import record_episode, resolve_policy
 
-    p = tmp_path / "crossing.toml"
-    p.write_text(crossing_toml())
+    p = crossing_scenario
     net = build_network(load_scenario(str(p)))
-    traj, _ = record_episode(net, make_policy("always-climb", net), 0, policy_name="always-climb")
+    traj, _ = record_episode(
+        net, resolve_policy("always-climb", net), 0, policy_name="always-climb"
+    )
     scn = export_scenario(net, tmp_path / "x.scn", traj)
     lines = scn.read_text().splitlines()
     alts = [ln for ln in lines if ">ALT " in ln]
@@ -221,15 +195,12 @@ def test_export_replays_a_recorded_episode(sess, tmp_path):
 
 @need
 @pytest.mark.slow
-def test_validate_sim_paper_timing_within_tolerances():
+def test_validate_sim_paper_timing_within_tolerances(run_cli):
     # the paper timing against BlueSky in paper mode (4 s steps: its own process), for a
     # baseline and a shipped learned policy
-    r = subprocess.run(
-        [
-            sys.executable, "-m", "quietsky.cli", "validate-sim", "--timing", "paper",
-            "--policy", "always-climb", "--policy", "pretrained:rho=0",
-        ],
-        capture_output=True, text=True, timeout=600,
+    r = run_cli(
+        "validate-sim", "--timing", "paper", "--policy", "always-climb", "--policy",
+        "pretrained:rho=0", via="module", timeout=600,
     )  # fmt: skip
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stdout.count("all within tolerance") == 2
@@ -286,14 +257,11 @@ def test_bluesky_flies_the_scenarios_vertical_speed(sess, tmp_path):
 @need
 @pytest.mark.parametrize("timing", ["default", "paper"])
 @pytest.mark.slow
-def test_validate_sim_on_the_second_built_in_scenario(timing):
+def test_validate_sim_on_the_second_built_in_scenario(timing, run_cli):
     # 80 kt, 800-2300 ft, 120 m LOS: BlueSky flies the scenario's aircraft, not South Austin's
-    r = subprocess.run(
-        [
-            sys.executable, "-m", "quietsky.cli", "validate-sim", "--scenario", "lakeside",
-            "--timing", timing, "--policy", "always-climb",
-        ],
-        capture_output=True, text=True, timeout=600,
+    r = run_cli(
+        "validate-sim", "--scenario", "lakeside", "--timing", timing, "--policy", "always-climb",
+        via="module", timeout=600,
     )  # fmt: skip
     assert r.returncode == 0, r.stdout + r.stderr
     assert "validate-sim · lakeside · always-climb" in r.stdout

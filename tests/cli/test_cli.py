@@ -1,22 +1,21 @@
 """CLI smoke tests through the installed console script."""
 
 import json
-import subprocess
 
 import pytest
 
-from tests.builders import quietsky_cmd
+
+@pytest.fixture
+def cli(run_cli):
+    """The installed console script; ``ok=True`` asserts exit status 0."""
+
+    def run(*args, ok=True):
+        return run_cli(*args, via="script", check=ok)
+
+    return run
 
 
-def cli(*args, ok=True):
-    cmd = [*quietsky_cmd(), *args]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    if ok:
-        assert p.returncode == 0, p.stderr
-    return p
-
-
-def test_scenario_show():
+def test_scenario_show(cli):
     out = cli("scenario", "show", "south-austin").stdout
     for line in (
         "vertiports       10",
@@ -29,7 +28,7 @@ def test_scenario_show():
         assert line in out
 
 
-def test_scenario_validate(tmp_path):
+def test_scenario_validate(cli, tmp_path):
     from importlib import resources
 
     text = (resources.files("quietsky.scenario") / "data" / "south-austin.toml").read_text()
@@ -45,7 +44,7 @@ def test_scenario_validate(tmp_path):
     assert "bad.toml" in p.stderr and "unknown link 'AASX'" in p.stderr and "line" in p.stderr
 
 
-def _simulate_writes_results(tmp_path, *scenario):
+def _simulate_writes_results(cli, tmp_path, *scenario):
     out = tmp_path / "run"
     p = cli(
         "simulate",
@@ -66,16 +65,16 @@ def _simulate_writes_results(tmp_path, *scenario):
     assert man["config"]["policy"] == "hold-lowest" and man["config"]["seed"] == 0
 
 
-def test_simulate_writes_results(tmp_path, city):
-    _simulate_writes_results(tmp_path, "--scenario", str(city))
+def test_simulate_writes_results(cli, tmp_path, city):
+    _simulate_writes_results(cli, tmp_path, "--scenario", str(city))
 
 
 @pytest.mark.slow
-def test_simulate_writes_results_on_south_austin(tmp_path):
-    _simulate_writes_results(tmp_path)
+def test_simulate_writes_results_on_south_austin(cli, tmp_path):
+    _simulate_writes_results(cli, tmp_path)
 
 
-def test_simulate_flies_a_learned_policy_with_chosen_threads(city):
+def test_simulate_flies_a_learned_policy_with_chosen_threads(cli, city):
     for threads in ("1", "auto"):
         p = cli(
             "simulate",
@@ -95,7 +94,7 @@ def test_simulate_flies_a_learned_policy_with_chosen_threads(city):
     assert p.returncode == 2 and "argument --threads" in p.stderr
 
 
-def test_simulate_bad_arguments():
+def test_simulate_bad_arguments(cli):
     p = cli("simulate", "--policy", "nonsense", "--episodes", "1", ok=False)
     assert p.returncode == 2 and "unknown policy 'nonsense'" in p.stderr
     p = cli("simulate", "--episodes", "0", ok=False)
@@ -105,18 +104,18 @@ def test_simulate_bad_arguments():
 
 
 @pytest.mark.slow
-def test_bench_sim_runs():
+def test_bench_sim_runs(cli):
     p = cli("bench", "sim", "--envs", "1,2", "--min-seconds", "0.5")
     assert "aircraft-steps/s" in p.stdout
 
 
 @pytest.mark.slow
-def test_bench_eval_runs():
+def test_bench_eval_runs(cli):
     p = cli("bench", "eval", "--envs", "1", "--presets", "fast", "--min-seconds", "0.3")
     assert "auto / all cores" in p.stdout and "fast" in p.stdout
 
 
-def test_an_episode_cut_at_the_time_limit_is_flagged(tmp_path):
+def test_an_episode_cut_at_the_time_limit_is_flagged(cli, tmp_path):
     from tests.builders import scenario_toml
 
     text = scenario_toml(

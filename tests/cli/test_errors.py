@@ -6,31 +6,17 @@ so the table stays fast; a few also run through the installed console script.
 """
 
 import re
-import subprocess
-import sys
 
 import pytest
 
-from quietsky.cli import main
-from tests.builders import quietsky_cmd
-
-
-def run(argv, capsys):
-    try:
-        code = main(argv)
-    except SystemExit as e:  # argparse errors
-        code = e.code
-    err = capsys.readouterr().err
-    return code, err
-
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory, crossing_path):
+def files(tmp_path_factory, crossing_scenario):
     d = tmp_path_factory.mktemp("hostile")
     (d / "a-file").write_text("not a directory")
     (d / "bad.traj.npz").write_bytes(b"PK\x03\x04 truncated")
     (d / "bad.pt").write_bytes(b"\x00" * 100)
-    late = re.sub(r"time_s = [0-9.]+", "time_s = 999999.0", crossing_path.read_text())
+    late = re.sub(r"time_s = [0-9.]+", "time_s = 999999.0", crossing_scenario.read_text())
     (d / "late.toml").write_text(late)
     # damaged sweep directories (what a crash, a disk or an editor can leave)
     for name, files in {
@@ -110,7 +96,8 @@ def cases(d, crossing):
         (["sweep", "--preset", "turbo", "--out", str(d / "sw1")], "unknown preset 'turbo'"),
         (["sweep", "--env-preset", "x", "--out", str(d / "sw2")], "unknown env preset 'x'"),
         (["sweep", "--workers", "0"], "argument --workers"),
-        (["sweep", "--backend", "spark"], "argument --backend"),
+        (["sweep", "--executor", "spark"], "argument --executor"),
+        (["simulate", "--sim-backend", "x"], "argument --sim-backend"),
         (["sweep", "--out", f, "--rho", "0", "--seeds", "1"], "--out"),
         (["sweep", "--scenario", "nowhere", "--out", str(d / "sw3")], "no such built-in"),
         (["reproduce", "--quick", "--pretrained"], "choose one"),
@@ -166,11 +153,11 @@ def cases(d, crossing):
     ]
 
 
-def test_hostile_arguments_exit_2_with_a_message(files, crossing_path, capsys):
-    table = cases(files, crossing_path)
+def test_hostile_arguments_exit_2_with_a_message(files, crossing_scenario, run_cli):
+    table = cases(files, crossing_scenario)
     assert len(table) >= 40
     for argv, fragment in table:
-        code, err = run(argv, capsys)
+        code, _, err = run_cli(*argv)
         assert code == 2, (argv, code, err)
         assert "Traceback" not in err, (argv, err)
         assert fragment in err, (argv, fragment, err)
@@ -182,27 +169,22 @@ def test_hostile_arguments_exit_2_with_a_message(files, crossing_path, capsys):
         assert not (files / name).exists(), name
 
 
-def test_the_console_script_gives_the_same_exit_status(files):
+def test_the_console_script_gives_the_same_exit_status(files, run_cli):
     for argv, fragment in (
         (["simulate", "--episodes", "-1"], "argument --episodes"),
         (["train", "--rho", "0", "--minutes", "1e-400x"], "argument --minutes"),
         (["evaluate", "--policy", str(files / "bad.pt")], "not a readable quietsky checkpoint"),
     ):
-        p = subprocess.run([*quietsky_cmd(), *argv], capture_output=True, text=True, timeout=120)
+        p = run_cli(*argv, via="script", timeout=120)
         assert p.returncode == 2 and fragment in p.stderr and "Traceback" not in p.stderr
-    p = subprocess.run(
-        [sys.executable, "-m", "quietsky.cli", "scenario", "show", "nowhere"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    p = run_cli("scenario", "show", "nowhere", via="module", timeout=120)
     assert p.returncode == 2 and p.stderr.startswith("error: ")
 
 
-def test_a_huge_offending_value_is_cut_in_the_message(tmp_path, capsys, crossing_path):
+def test_a_huge_offending_value_is_cut_in_the_message(tmp_path, run_cli, crossing_scenario):
     bad = tmp_path / "huge.toml"
     huge = 'altitudes_ft = ["' + "x" * 100_000 + '"]'
-    bad.write_text(re.sub(r"altitudes_ft = \[[^\]]*\]", huge, crossing_path.read_text()))
-    code, err = run(["scenario", "validate", str(bad)], capsys)
+    bad.write_text(re.sub(r"altitudes_ft = \[[^\]]*\]", huge, crossing_scenario.read_text()))
+    code, _, err = run_cli("scenario", "validate", bad)
     assert code == 2 and "characters in all" in err
     assert len(err.strip().splitlines()[-1]) <= 2000

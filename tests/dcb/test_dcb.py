@@ -4,14 +4,13 @@ from bisect import bisect_right, insort
 import numpy as np
 import pytest
 
-from quietsky.cli import main
 from quietsky.dcb import check_plan, delay_metrics, ground_delays, node_passages
 from quietsky.dcb.nodes import network_nodes, route_nodes
 from quietsky.dcb.rbs import ration_by_schedule
 from quietsky.network import build_network
 from quietsky.scenario import load_scenario
 from quietsky.sim.core import SimConfig
-from tests.test_sim import episode, same
+from tests.sim.test_sim import episode, same
 
 
 def csr(passages):
@@ -202,17 +201,18 @@ def test_sim_with_dcb_off_is_unchanged_and_on_delays_departures(sa_net):
     assert (np.diff(sim.dep_sorted_s) >= 0).all()
 
 
-def test_simulate_dcb_flag(capsys):
-    assert main(["simulate", "--episodes", "1", "--num-envs", "1", "--quiet", "--dcb", "10"]) == 0
-    out = capsys.readouterr().out
+def test_simulate_dcb_flag(run_cli):
+    code, out, _ = run_cli(
+        "simulate", "--episodes", "1", "--num-envs", "1", "--quiet", "--dcb", "10"
+    )
+    assert code == 0
     assert "DCB headway 10 s" in out and "DCB ground delay: total, s" in out
 
 
-def test_bad_dcb_flag_exits_2(capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["simulate", "--dcb", "-3"])
-    assert e.value.code == 2
-    assert "--dcb" in capsys.readouterr().err
+def test_bad_dcb_flag_exits_2(run_cli):
+    code, _, err = run_cli("simulate", "--dcb", "-3")
+    assert code == 2
+    assert "--dcb" in err
 
 
 @pytest.mark.parametrize("quantum", [0.0, 4.0])
@@ -266,11 +266,11 @@ def test_check_plan_sees_fixed_passages():
     assert check_plan(np.zeros(1), np.array([30.0]), ptr, node, off, 10.0, [0, 0], [0, 1]) == []
 
 
-def test_node_headways_groups_then_vertiports(crossing_path):
+def test_node_headways_groups_then_vertiports(crossing_scenario):
     from quietsky.dcb import node_headways
     from quietsky.errors import ConfigError
 
-    net = build_network(load_scenario(str(crossing_path)))
+    net = build_network(load_scenario(str(crossing_scenario)))
     V = net.num_vertiports
     M = network_nodes(net)[1].size
     assert M == V + 1  # the two routes cross outside the vertiports
@@ -298,14 +298,16 @@ def test_sim_with_node_headways_keeps_each_nodes_headway(sa_net):
     assert res["scalars"]["dcb_delay_total_s"] == delay.sum() > 0
 
 
-def test_dcb_node_flag_and_its_errors(capsys):
+def test_dcb_node_flag_and_its_errors(run_cli):
     argv = ["simulate", "--episodes", "1", "--num-envs", "1", "--quiet"]
-    assert main([*argv, "--dcb", "6", "--dcb-node", "DT=20", "--dcb-node", "crossings=0"]) == 0
-    assert "DCB headway 6 s, DT 20 s, crossings 0 s" in capsys.readouterr().out
-    with pytest.raises(SystemExit) as e:
-        main([*argv, "--dcb-node", "DT"])
-    assert e.value.code == 2 and "NAME=SECONDS" in capsys.readouterr().err
-    assert main([*argv, "--dcb-node", "Nowhere=5"]) == 2
-    assert "'Nowhere' is neither a group" in capsys.readouterr().err
-    assert main([*argv, "--dcb-replan", "60"]) == 2
-    assert "dcb_replan_s needs a DCB headway" in capsys.readouterr().err
+    r = run_cli(*argv, "--dcb", "6", "--dcb-node", "DT=20", "--dcb-node", "crossings=0")
+    assert r.returncode == 0
+    assert "DCB headway 6 s, DT 20 s, crossings 0 s" in r.stdout
+    r = run_cli(*argv, "--dcb-node", "DT")
+    assert r.returncode == 2 and "NAME=SECONDS" in r.stderr
+    r = run_cli(*argv, "--dcb-node", "Nowhere=5")
+    assert r.returncode == 2
+    assert "'Nowhere' is neither a group" in r.stderr
+    r = run_cli(*argv, "--dcb-replan", "60")
+    assert r.returncode == 2
+    assert "dcb_replan_s needs a DCB headway" in r.stderr

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from quietsky.dcb.rbs import ration_by_schedule
-from tests.test_dcb import csr
+from tests.dcb.test_dcb import csr
 
 pytest.importorskip("numba")
 

@@ -6,8 +6,8 @@ import pytest
 from quietsky.dcb import check_plan, node_headways, node_passages
 from quietsky.dcb.rolling import csr_rows, predicted_passages, replan
 from quietsky.sim.core import SimConfig, Simulator
-from tests.test_dcb import csr
-from tests.test_sim import episode, same
+from tests.dcb.test_dcb import csr
+from tests.sim.test_sim import episode, same
 
 
 def test_csr_rows_picks_rows_in_the_given_order():

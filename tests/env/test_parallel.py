@@ -7,21 +7,17 @@ import pettingzoo
 import pytest
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
+from quietsky.compose import resolve_policy, run_episodes
 from quietsky.env import parallel_env
 from quietsky.env.parallel import agent_space_seed
-from quietsky.experiments.simulate import run_episodes
-from quietsky.policies import make_policy
-from tests.builders import crossing_toml
 
 
 @pytest.fixture(scope="module", params=["south-austin", "crossing"])
-def scenario(request, tmp_path_factory):
+def scenario(request):
     """South Austin and a hand-built scenario whose aircraft take off over 3 minutes."""
     if request.param == "south-austin":
         return "south-austin"
-    p = tmp_path_factory.mktemp("scn") / "crossing.toml"
-    p.write_text(crossing_toml(per_route=4, spacing_s=60.0))
-    return str(p)
+    return str(request.getfixturevalue("crossing_scenario"))
 
 
 def test_parallel_api_test_full_episode(scenario):
@@ -90,7 +86,7 @@ def test_always_climb_through_pettingzoo_equals_simulate(sa_net):
         for a, o in obs.items():
             assert env.observation_space(a).contains(o), a
     assert seen == set(env.possible_agents)
-    (rec,) = run_episodes(sa_net, make_policy("always-climb", sa_net), 1, seed=0)
+    (rec,) = run_episodes(sa_net, resolve_policy("always-climb", sa_net), 1, seed=0)
     ref = {k: v for k, v in rec.scalars.items() if k in env.last_episode["scalars"]}
     assert json.dumps(env.last_episode["scalars"]) == json.dumps(ref)
 

@@ -5,13 +5,14 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from quietsky import noise
+from quietsky.compose import resolve_policy, run_episodes
 from quietsky.env import ENV_ID, ENV_PRESETS, EnvConfig, VectorEnv, make
 from quietsky.env.observation import build_observation
-from quietsky.experiments.simulate import run_episodes
 from quietsky.network import build_network
-from quietsky.policies import make_policy
 from quietsky.scenario import ScenarioError, parse_scenario
 from quietsky.units import FT_TO_M
 from tests.builders import scenario_toml
@@ -60,13 +61,21 @@ def test_checker_full_episodes_with_random_actions():
     assert sorted(env.episode.tolist()) == [2, 3]  # same-step autoreset numbered the next ones
 
 
-def test_inactive_slots_and_masked_rows_carry_no_information():
+@settings(max_examples=10, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    steps=st.integers(1, 60),
+    reset_seed=st.none() | st.integers(0, 2**16),
+)
+@example(seed=1, steps=200, reset_seed=None)  # the original case
+def test_inactive_slots_and_masked_rows_carry_no_information(seed, steps, reset_seed):
+    """Whatever is sent to inactive slots, the step's outputs are those of valid actions."""
     env_a = make(num_envs=1)
     env_b = make(num_envs=1)
-    obs_a, _ = env_a.reset()
-    obs_b, _ = env_b.reset()
-    rng = np.random.default_rng(1)
-    for _ in range(200):
+    obs_a, _ = env_a.reset(seed=reset_seed)
+    obs_b, _ = env_b.reset(seed=reset_seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
         acts = rng.integers(0, 3, obs_a.active.shape)
         junk = np.where(obs_a.active, acts, rng.integers(-50, 50, acts.shape))  # any value
         out_a = env_a.step(acts)
@@ -79,15 +88,23 @@ def test_inactive_slots_and_masked_rows_carry_no_information():
         assert not obs_a.own[~obs_a.active & ~env_a.sim.state.done_now].any()
 
 
-def test_observation_is_identical_after_garbage_in_free_slots():
+@settings(max_examples=10, deadline=None)
+@given(
+    steps=st.integers(0, 200),
+    x_m=st.floats(-1e6, 1e6),
+    alt_m=st.floats(-1e4, 1e4),
+    action=st.integers(0, 2),
+)
+@example(steps=150, x_m=1e4, alt_m=777.0, action=2)  # the original case
+def test_observation_is_identical_after_garbage_in_free_slots(steps, x_m, alt_m, action):
     env = make(num_envs=1)
     env.reset()
-    for _ in range(150):
+    for _ in range(steps):
         env.step(np.full((1, env.max_aircraft), 2))
-    st = env.sim.state
+    state = env.sim.state
     ref = build_observation(env.sim, env.config.observation)
-    free = ~st.used
-    st.x_m[free], st.alt_m[free], st.last_action[free] = 1e4, 777.0, 2
+    free = ~state.used
+    state.x_m[free], state.alt_m[free], state.last_action[free] = x_m, alt_m, action
     got = build_observation(env.sim, env.config.observation)
     for f in ("own", "intr", "intr_mask", "action_mask"):
         assert np.array_equal(getattr(ref, f), getattr(got, f))
@@ -282,7 +299,7 @@ def test_env_matches_simulate_for_baseline(sa_net):
         _, _, _, _, info = env.step(np.full((1, env.max_aircraft), 2))
         if info["episodes"]:
             break
-    (rec,) = run_episodes(sa_net, make_policy("always-climb", sa_net), 1, seed=0)
+    (rec,) = run_episodes(sa_net, resolve_policy("always-climb", sa_net), 1, seed=0)
     ref = {k: v for k, v in rec.scalars.items() if k in info["episodes"][0]["scalars"]}
     assert json.dumps(info["episodes"][0]["scalars"]) == json.dumps(ref)
 
@@ -393,7 +410,7 @@ def test_risk_term_counts_predicted_conflicts_only(offset_m, risky):
     # the straight-line closest approach falls below d_LOS (same lane), not 300 m apart
     from quietsky.env.observation import pair_table
     from quietsky.env.reward import conflict_counts, same_layer_counts
-    from tests.test_observation import head_on_sim
+    from tests.env.test_observation import head_on_sim
 
     sim = head_on_sim(offset_m)
     st = sim.state

@@ -63,9 +63,11 @@ def _sweep_args(scenario, out) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def uninterrupted(crossing_path, tmp_path_factory):
+def uninterrupted(crossing_scenario, tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep") / "straight"
-    p = subprocess.run(_sweep_args(crossing_path, out), capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        _sweep_args(crossing_scenario, out), capture_output=True, text=True, timeout=600
+    )
     assert p.returncode == 0, p.stderr
     return out
 
@@ -82,12 +84,12 @@ KILLS = {
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", list(KILLS))
 def test_killed_driver_leaves_no_workers_and_the_rerun_stores_the_same_results(
-    crossing_path, uninterrupted, tmp_path, sig
+    crossing_scenario, uninterrupted, tmp_path, sig
 ):
     """Each signal kills its own sweep (in a fresh directory) while both workers train; no
     worker outlives the driver, and the re-run stores what an uninterrupted sweep stored."""
     out = tmp_path / "killed"
-    args = _sweep_args(crossing_path, out)
+    args = _sweep_args(crossing_scenario, out)
     err = tmp_path / "stderr.txt"
     # a background job (CI under nohup or `&`) starts with SIGINT ignored, and a child inherits
     # that: give the driver the default disposition, so that SIGINT is Ctrl-C as in a terminal
@@ -142,7 +144,7 @@ def _cmdline(pid: int) -> str:
 
 
 @pytest.mark.slow
-def test_a_second_sweep_into_a_running_ones_directory_is_refused(crossing_path, tmp_path):
+def test_a_second_sweep_into_a_running_ones_directory_is_refused(crossing_scenario, tmp_path):
     from quietsky.errors import LockError
     from quietsky.experiments.sweep import SweepConfig, run_sweep
     from quietsky.lock import DirLock
@@ -151,7 +153,7 @@ def test_a_second_sweep_into_a_running_ones_directory_is_refused(crossing_path, 
     cfg = SweepConfig(
         rhos=(0.0,),
         seeds=1,
-        scenario=str(crossing_path),
+        scenario=str(crossing_scenario),
         train_updates=1,
         eval_episodes=1,
         baselines=("hold-lowest",),

@@ -1,6 +1,5 @@
 import pytest
 
-from quietsky.cli import main
 from quietsky.experiments.beyond import run_beyond
 
 
@@ -28,6 +27,7 @@ def test_beyond_grid_writes_table_and_figure(tmp_path):
     assert "| plan-greedy | 10 |" in (tmp_path / "beyond.md").read_text()
 
 
-def test_reproduce_studies_are_exclusive(capsys):
-    assert main(["reproduce", "--beyond", "--quick"]) == 2
-    assert "choose one" in capsys.readouterr().err
+def test_reproduce_studies_are_exclusive(run_cli):
+    code, _, err = run_cli("reproduce", "--beyond", "--quick")
+    assert code == 2
+    assert "choose one" in err

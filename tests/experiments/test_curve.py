@@ -5,18 +5,13 @@ import json
 import pytest
 import torch
 
-from quietsky.agent.checkpoint import load_checkpoint
-from quietsky.agent.ppo import Budget, make_train_config, snapshot_path
+from quietsky.agent.checkpoint import load_checkpoint, snapshot_path
+from quietsky.agent.ppo import Budget, make_train_config
 from quietsky.errors import ConfigError
 from quietsky.experiments.curve import plateau, run_curve
 from quietsky.experiments.front import front_report
 from quietsky.experiments.sweep import SweepConfig, SweepError, SweepResults, run_sweep
 from quietsky.experiments.train import run_training
-
-
-@pytest.fixture(scope="module")
-def crossing(crossing_path):
-    return str(crossing_path)
 
 
 def _rows(*pts, family="learned", protocol="clean"):
@@ -33,22 +28,24 @@ def test_plateau_is_the_first_update_within_tolerance_of_the_best():
     assert plateau(falling, "conditioned", "paper") == 10
 
 
-def test_snapshot_interval_must_be_a_multiple_of_the_evaluation_interval(tmp_path, crossing):
+def test_snapshot_interval_must_be_a_multiple_of_the_evaluation_interval(
+    tmp_path, crossing_scenario
+):
     with pytest.raises(SweepError, match="multiple"):
         SweepConfig(rhos=(0.0,), snapshot_every=15)
     with pytest.raises(SweepError, match="snapshot_every"):
         SweepConfig(rhos=(0.0,), snapshot_every=0)
-    cfg = make_train_config(0.0, "fast", 0, scenario=crossing, threads=1)
+    cfg = make_train_config(0.0, "fast", 0, scenario=str(crossing_scenario), threads=1)
     with pytest.raises(ConfigError, match="multiple"):
         run_training(cfg, tmp_path / "r", Budget(updates=1), snapshot_every=5)
     assert not (tmp_path / "r" / "last.pt").exists()
 
 
 @pytest.mark.slow
-def test_a_snapshot_is_the_best_policy_of_a_shorter_run(tmp_path, crossing):
+def test_a_snapshot_is_the_best_policy_of_a_shorter_run(tmp_path, crossing_scenario):
     """The curve's premise: nothing in a run depends on its budget, so the snapshot after
     10 of 20 updates holds the weights that a 10-update run selects as best.pt."""
-    cfg = make_train_config(0.0, "fast", 3, scenario=crossing, threads=1)
+    cfg = make_train_config(0.0, "fast", 3, scenario=str(crossing_scenario), threads=1)
     long, short = tmp_path / "long", tmp_path / "short"
     run_training(cfg, long, Budget(updates=20), snapshot_every=10)
     run_training(cfg, short, Budget(updates=10))
@@ -61,9 +58,9 @@ def test_a_snapshot_is_the_best_policy_of_a_shorter_run(tmp_path, crossing):
 
 
 @pytest.fixture(scope="module")
-def swept(tmp_path_factory, crossing):
+def swept(tmp_path_factory, crossing_scenario):
     cfg = SweepConfig(
-        rhos=(0.0, 1.0), seeds=1, scenario=crossing, train_updates=10, eval_episodes=2,
+        rhos=(0.0, 1.0), seeds=1, scenario=str(crossing_scenario), train_updates=10, eval_episodes=2,
         conditioned=True, conditioned_updates=20, snapshot_every=10,
         baselines=("always-climb", "hold-lowest"),
     )  # fmt: skip
@@ -102,8 +99,10 @@ def test_the_curve_at_the_final_update_is_the_sweeps_front(swept):
         run_curve(tmp_path, episodes=2, updates=[7])
 
 
-def test_a_sweep_without_snapshots_has_no_curve(tmp_path, crossing):
-    cfg = SweepConfig(rhos=(0.0,), seeds=1, scenario=crossing, train_updates=1, eval_episodes=1)
+def test_a_sweep_without_snapshots_has_no_curve(tmp_path, crossing_scenario):
+    cfg = SweepConfig(
+        rhos=(0.0,), seeds=1, scenario=str(crossing_scenario), train_updates=1, eval_episodes=1
+    )
     (tmp_path / "sweep.json").write_text(json.dumps(cfg.to_dict()))
     with pytest.raises(SweepError, match="--snapshot-every"):
         run_curve(tmp_path, episodes=1)

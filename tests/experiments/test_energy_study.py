@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from quietsky.experiments.cells import SweepConfig, SweepError, cells_of
 from quietsky.experiments.energy_study import (
     energy_markdown,
     energy_points,
@@ -12,9 +11,8 @@ from quietsky.experiments.energy_study import (
     interior_optima,
     non_dominated_nd,
 )
-from quietsky.experiments.figures import _plt
-from quietsky.experiments.sweep import SweepResults, run_sweep
-from tests.builders import crossing_toml
+from quietsky.experiments.plotting import pyplot
+from quietsky.experiments.sweep import SweepConfig, SweepError, SweepResults, cells_of, run_sweep
 
 
 def test_grid_keeps_the_simplex_and_names_the_energy_cells():
@@ -110,17 +108,15 @@ def test_points_fronts_and_interior_optima():
 
 
 def test_energy_front_figure(tmp_path):
-    paths = fig_energy_fronts(synthetic_rows(), tmp_path, _plt())
+    paths = fig_energy_fronts(synthetic_rows(), tmp_path, pyplot())
     assert {p.name for p in paths} == {"energy-fronts.png", "energy-fronts.svg"}
     assert all(p.stat().st_size > 5000 for p in paths)
 
 
 @pytest.mark.slow
-def test_a_tiny_two_dimensional_sweep_end_to_end(tmp_path):
-    scn = tmp_path / "crossing.toml"
-    scn.write_text(crossing_toml())
+def test_a_tiny_two_dimensional_sweep_end_to_end(tmp_path, crossing_scenario):
     cfg = SweepConfig(
-        rhos=(0.0, 0.5), seeds=1, scenario=str(scn), train_updates=2, eval_episodes=2,
+        rhos=(0.0, 0.5), seeds=1, scenario=str(crossing_scenario), train_updates=2, eval_episodes=2,
         energy_weights=(0.0, 0.5), baselines=("always-climb", "hold-lowest"),
     )  # fmt: skip
     run_sweep(cfg, tmp_path / "sw", workers=1)

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from quietsky.bench import bench_scale
-from quietsky.cli import main
 from quietsky.experiments.scaling import (
     fit_exponent,
     physics_checks,
@@ -45,10 +44,10 @@ def test_bench_scale_reports_one_episode_per_level(tmp_path):
     assert all(p.stat().st_size > 0 for p in paths)
 
 
-def test_cli_bench_scale_writes_its_files(tmp_path, capsys):
+def test_cli_bench_scale_writes_its_files(tmp_path, run_cli):
     out = tmp_path / "s"
-    assert main(["bench", "scale", "--levels", "0.5:5", "--no-physics", "--out", str(out)]) == 0
-    text = capsys.readouterr().out
+    code, text, _ = run_cli("bench", "scale", "--levels", "0.5:5", "--no-physics", "--out", out)
+    assert code == 0
     assert "aircraft-steps/s" in text and "| x0.5 | 5 |" in text
     data = json.loads((out / "scale.json").read_text())
     assert data["rows"][0]["vertiports"] == 5
@@ -56,8 +55,7 @@ def test_cli_bench_scale_writes_its_files(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("bad", ["10", "x:10", "1:1", "0:10", "1:10,3"])
-def test_cli_bench_scale_rejects_bad_levels(bad, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["bench", "scale", "--levels", bad])
-    assert e.value.code == 2
-    assert "--levels" in capsys.readouterr().err
+def test_cli_bench_scale_rejects_bad_levels(bad, run_cli):
+    code, _, err = run_cli("bench", "scale", "--levels", bad)
+    assert code == 2
+    assert "--levels" in err

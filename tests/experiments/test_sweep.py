@@ -2,12 +2,12 @@
 
 import dataclasses
 import json
-import subprocess
 
 import numpy as np
 import pytest
 
-from quietsky.experiments.figures import _clusters, _rho_label, pareto_front, plot_all
+from quietsky.experiments.figures import pareto_front, plot_all
+from quietsky.experiments.plotting import clusters, rho_label
 from quietsky.experiments.report import rankdata, spearman, trend_checks, write_report
 from quietsky.experiments.sweep import (
     SweepConfig,
@@ -17,7 +17,6 @@ from quietsky.experiments.sweep import (
     parse_rho_range,
     run_sweep,
 )
-from tests.builders import crossing_toml, quietsky_cmd
 
 FIGURES = {
     f"fig{i}_{name}_{p}"
@@ -27,10 +26,8 @@ FIGURES = {
 
 
 @pytest.fixture(scope="module")
-def scenario(tmp_path_factory):
-    p = tmp_path_factory.mktemp("scn") / "crossing.toml"
-    p.write_text(crossing_toml())
-    return str(p)
+def scenario(crossing_scenario):
+    return str(crossing_scenario)
 
 
 def tiny(scenario) -> SweepConfig:
@@ -126,21 +123,20 @@ def test_bad_rho_ranges(text, match):
         parse_rho_range(text)
 
 
-def test_bad_sweep_arguments(scenario, tmp_path):
+def test_bad_sweep_arguments(scenario, tmp_path, run_cli):
     with pytest.raises(SweepError, match=r"seeds must be an integer in \[1, "):
         SweepConfig(rhos=(0.0,), seeds=0)
     with pytest.raises(SweepError, match="unknown backend 'spark'"):
         run_sweep(tiny(scenario), tmp_path, backend="spark")
-    cli = quietsky_cmd()
     for args, match in (
         (["--rho", "1:0:0.1"], "empty range"),
         (["--rho", "0:1.5:0.5"], r"must be in [0, 1]"),
         (["--seeds", "0"], "argument --seeds: expected an integer in [1, "),
+        (["--executor", "dask"], "argument --executor: invalid choice: 'dask'"),
+        # the hidden old spelling of --executor still works
         (["--backend", "dask"], "argument --backend: invalid choice: 'dask'"),
     ):
-        p = subprocess.run(
-            [*cli, "sweep", *args, "--out", str(tmp_path / "x")], capture_output=True, text=True
-        )
+        p = run_cli("sweep", *args, "--out", tmp_path / "x", via="script")
         assert p.returncode == 2 and match in p.stderr, (args, p.stderr)
 
 
@@ -168,8 +164,8 @@ def test_cells_and_statistics():
     assert spearman([0, 1, 2, 3], [5, 4, 2, 1]) == pytest.approx(-1.0)
     assert pareto_front([(1, 5), (2, 2), (3, 3), (0.5, 9), (2, 2.5)]) == [3, 0, 1]
     # coinciding points are labelled once: "0.3–1"
-    assert _clusters([0.0, 0.001, 1.0, 0.5], [0.0, 0.0, 1.0, 0.0]) == [[0, 1], [2], [3]]
-    assert _rho_label([1.0, 0.3, 0.5]) == "0.3–1" and _rho_label([0.1, 0.2]) == "0.1, 0.2"
+    assert clusters([0.0, 0.001, 1.0, 0.5], [0.0, 0.0, 1.0, 0.0]) == [[0, 1], [2], [3]]
+    assert rho_label([1.0, 0.3, 0.5]) == "0.3–1" and rho_label([0.1, 0.2]) == "0.1, 0.2"
 
 
 def test_trend_checks_on_synthetic_rows():
@@ -233,7 +229,7 @@ def test_an_evaluation_of_another_checkpoint_is_redone(scenario, tmp_path):
     stale = {**sampled, "checkpoint_sha256": "0" * 64}
     stale["episodes"][0]["scalars"]["clean_los_events"] = 12345
     (cell / "eval-sampled.json").write_text(json.dumps(stale))
-    from quietsky.experiments.tables import collect
+    from quietsky.experiments.sweep.tables import collect
 
     with pytest.raises(SweepError, match="computed from another checkpoint"):
         collect(cfg, tmp_path, ())

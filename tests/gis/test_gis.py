@@ -8,14 +8,13 @@ import numpy as np
 import pytest
 
 from quietsky import gis
-from quietsky.cli import main
+from quietsky.compose import record_episode, resolve_policy
 from quietsky.geometry import haversine_m
 from quietsky.network import build_network
-from quietsky.policies import make_policy
 from quietsky.scenario import load_scenario, parse_scenario
 from quietsky.units import FT_TO_M
 from quietsky.viz import noise_map as nm
-from quietsky.viz.trajectory import Trajectory, record_episode
+from quietsky.viz.trajectory import Trajectory
 from tests.builders import scenario_toml
 
 warnings_pyproj = pytest.mark.filterwarnings("ignore:You will likely lose:UserWarning")
@@ -39,7 +38,9 @@ def two_routes():
         [("AB", 0.0), ("CD", 20.0), ("AB", 60.0)],
     )
     net = build_network(parse_scenario(text, "two.toml"))
-    traj, _ = record_episode(net, make_policy("always-climb", net), 1, policy_name="always-climb")
+    traj, _ = record_episode(
+        net, resolve_policy("always-climb", net), 1, policy_name="always-climb"
+    )
     return net, traj
 
 
@@ -250,12 +251,13 @@ def _origin_and_destination(net, route_od: str):
     return vp[stops[0]], vp[stops[-1]]
 
 
-def test_export_trajectory_csv_round_trip(two_routes, tmp_path, capsys):
+def test_export_trajectory_csv_round_trip(two_routes, tmp_path, run_cli):
     net, traj = two_routes
     src = traj.save(tmp_path / "t.traj.npz")
     out = tmp_path / "t.csv"
-    assert main(["export", "trajectory", str(src), "--out", str(out)]) == 0
-    assert "3 aircraft" in capsys.readouterr().out
+    r = run_cli("export", "trajectory", src, "--out", out)
+    assert r.returncode == 0
+    assert "3 aircraft" in r.stdout
     with open(out, newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert tuple(rows[0]) == gis.TRAJECTORY_COLUMNS and len(rows) == traj.step.size
@@ -281,11 +283,11 @@ def test_export_trajectory_csv_round_trip(two_routes, tmp_path, capsys):
         assert {r["layer_ft"] for r in fly} <= {f"{z:g}" for z in net.scenario.layers_ft}
 
 
-def test_export_trajectory_geojson(two_routes, tmp_path):
+def test_export_trajectory_geojson(two_routes, tmp_path, run_cli):
     net, traj = two_routes
     src = traj.save(tmp_path / "t.traj.npz")
     out = tmp_path / "t.json"
-    assert main(["export", "trajectory", str(src), "--format", "geojson", "--out", str(out)]) == 0
+    assert run_cli("export", "trajectory", src, "--format", "geojson", "--out", out).returncode == 0
     fc = json.loads(out.read_text())
     assert fc["type"] == "FeatureCollection" and len(fc["features"]) == 3
     for f in fc["features"]:
@@ -306,21 +308,19 @@ def test_export_trajectory_geojson(two_routes, tmp_path):
         assert np.allclose(p["times_s"], steps * traj.dt_s)
 
 
-def test_export_trajectory_bad_input(two_routes, tmp_path, capsys):
+def test_export_trajectory_bad_input(two_routes, tmp_path, run_cli):
     _, traj = two_routes
     good = traj.save(tmp_path / "t.traj.npz").read_bytes()
     cut = tmp_path / "cut.traj.npz"
     cut.write_bytes(good[: len(good) // 2])
-    assert main(["export", "trajectory", str(cut), "--out", str(tmp_path / "o.csv")]) == 2
-    assert "not a readable quietsky trajectory" in capsys.readouterr().err
+    r = run_cli("export", "trajectory", cut, "--out", tmp_path / "o.csv")
+    assert r.returncode == 2
+    assert "not a readable quietsky trajectory" in r.stderr
     assert not (tmp_path / "o.csv").exists()
     missing = tmp_path / "nothing.traj.npz"
-    assert main(["export", "trajectory", str(missing), "--out", str(tmp_path / "o.csv")]) == 2
-    assert "no such trajectory file" in capsys.readouterr().err
-    assert (
-        main(
-            ["export", "trajectory", str(tmp_path / "t.traj.npz"), "--out", str(tmp_path / "o.txt")]
-        )
-        == 2
-    )
-    assert "--format csv|geojson" in capsys.readouterr().err
+    r = run_cli("export", "trajectory", missing, "--out", tmp_path / "o.csv")
+    assert r.returncode == 2
+    assert "no such trajectory file" in r.stderr
+    r = run_cli("export", "trajectory", tmp_path / "t.traj.npz", "--out", tmp_path / "o.txt")
+    assert r.returncode == 2
+    assert "--format csv|geojson" in r.stderr

@@ -3,15 +3,13 @@ import json
 import numpy as np
 import pytest
 
-from quietsky.cli import main
+from quietsky.compose import resolve_policy, run_episodes
 from quietsky.env.vector import EnvConfig
 from quietsky.errors import ConfigError
-from quietsky.experiments.simulate import run_episodes
 from quietsky.network import build_network
 from quietsky.planning.plan import PlanPolicy, load_plan, make_plan, plan_text
 from quietsky.planning.problem import Problem, build_problem, synthetic_problem, windows_of
 from quietsky.planning.solve import components, evaluate, solve_greedy, solve_milp
-from quietsky.policies import make_policy
 from quietsky.scenario import load_scenario
 from tests.builders import scenario_toml
 
@@ -106,7 +104,7 @@ def test_without_separation_the_plan_flies_like_always_climb(sa_net):
     plan, _ = make_plan(sa_net, "milp", headway_s=0.0)
     assert plan["windows"] == 0 and set(plan["layer"].values()) == {sa_net.num_layers - 1}
     cfg = EnvConfig()
-    climb = run_episodes(sa_net, make_policy("always-climb", sa_net), 1, 0, 1, cfg)
+    climb = run_episodes(sa_net, resolve_policy("always-climb", sa_net), 1, 0, 1, cfg)
     path = "plan-top.json"
     import tempfile
     from pathlib import Path
@@ -145,7 +143,7 @@ def test_three_flights_meeting_at_a_node_planned_apart_never_lose_separation(tmp
     path.write_text(plan_text(plan))
     cfg = EnvConfig(scenario=str(scen))
     (flown,) = run_episodes(net, PlanPolicy(path, net), 1, 0, 1, cfg)
-    (climb,) = run_episodes(net, make_policy("always-climb", net), 1, 0, 1, cfg)
+    (climb,) = run_episodes(net, resolve_policy("always-climb", net), 1, 0, 1, cfg)
     assert climb.scalars["clean_los_events"] > 0
     assert flown.scalars["clean_los_events"] == 0 and flown.scalars["paper_los_events"] == 0
 
@@ -163,17 +161,16 @@ def test_load_plan_names_the_bad_field(sa_net, tmp_path):
         load_plan(p, sa_net)
 
 
-def test_cli_plan_then_simulate(tmp_path, capsys):
+def test_cli_plan_then_simulate(tmp_path, run_cli):
     out = tmp_path / "plan.json"
-    assert main(["plan", "--method", "greedy", "--out", str(out)]) == 0
-    assert "status heuristic" in capsys.readouterr().out
-    assert (
-        main(
-            ["simulate", "--policy", f"plan:{out}", "--episodes", "1", "--num-envs", "1", "--quiet"]
-        )
-        == 0
+    r = run_cli("plan", "--method", "greedy", "--out", out)
+    assert r.returncode == 0
+    assert "status heuristic" in r.stdout
+    r = run_cli(
+        "simulate", "--policy", f"plan:{out}", "--episodes", "1", "--num-envs", "1", "--quiet"
     )
-    assert f"plan:{out}" in capsys.readouterr().out
+    assert r.returncode == 0
+    assert f"plan:{out}" in r.stdout
 
 
 def test_plan_after_dcb_uses_the_delayed_schedule(sa_net):
@@ -207,7 +204,7 @@ def test_receding_horizon_global_and_local(tmp_path):
     assert len(set(first["global"])) == 3
     assert first["local"] == [net.num_layers - 1] * 3
     for name in ("rh-plan", "rh-plan:info=local"):
-        (r,) = run_episodes(net, make_policy(name, net), 1, 0, 1, cfg)
+        (r,) = run_episodes(net, resolve_policy(name, net), 1, 0, 1, cfg)
         assert r.scalars["clean_los_events"] == 0, name
 
 
@@ -240,7 +237,7 @@ def test_receding_horizon_needs_the_world_state(sa_net):
     with pytest.raises(RuntimeError, match="bind"):
         RecedingHorizonPolicy(sa_net).reset(np.ones(1, dtype=bool), [0])
     with pytest.raises(ConfigError, match="rh-plan"):
-        make_policy("rh-plan:info=everything", sa_net)
+        resolve_policy("rh-plan:info=everything", sa_net)
 
 
 def test_energy_weight_pulls_flights_down(sa_net):

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
+from quietsky.compose import resolve_policy, run_episodes
 from quietsky.env.observation import build_observation
-from quietsky.experiments.simulate import run_episodes
-from quietsky.policies import BASELINES, make_policy
+from quietsky.policies import BASELINES
 from quietsky.policies.baselines import assign_route_layers, route_conflicts
 from quietsky.sim.core import Simulator
 
@@ -19,20 +19,15 @@ def obs(sa_net):
 
 @pytest.mark.parametrize("name", BASELINES)
 def test_every_baseline_gives_valid_actions(sa_net, obs, name):
-    p = make_policy(name, sa_net)
+    p = resolve_policy(name, sa_net)
     p.reset(np.ones(2, dtype=bool), [1, 2])
     a = p.act(obs)
     assert a.shape == obs.active.shape
     assert set(np.unique(a[obs.active])) <= {0, 1, 2}
 
 
-def test_unknown_policy(sa_net):
-    with pytest.raises(ValueError, match="unknown policy 'fly-low'"):
-        make_policy("fly-low", sa_net)
-
-
 def test_random_respects_mask_and_seed(sa_net, obs):
-    p = make_policy("random", sa_net)
+    p = resolve_policy("random", sa_net)
     p.reset(np.ones(2, dtype=bool), [7, 8])
     a1 = p.act(obs)
     valid = np.take_along_axis(obs.action_mask, a1[..., None], -1)[..., 0]
@@ -62,19 +57,19 @@ def test_route_conflicts_symmetric(sa_net):
 
 
 def test_layer_by_route_flies_assigned_layers(sa_net):
-    p = make_policy("layer-by-route", sa_net)
+    p = resolve_policy("layer-by-route", sa_net)
     (rec,) = run_episodes(sa_net, p, 1)
     assert (
         rec.scalars["clean_los_events"]
         < 0.5
-        * run_episodes(sa_net, make_policy("always-climb", sa_net), 1)[0].scalars[
+        * run_episodes(sa_net, resolve_policy("always-climb", sa_net), 1)[0].scalars[
             "clean_los_events"
         ]
     )
 
 
 def test_climb_avoid_steps_aside(sa_net, obs):
-    p = make_policy("climb-avoid", sa_net)
+    p = resolve_policy("climb-avoid", sa_net)
     a = p.act(obs)
     # with an empty sky it climbs whenever it can
     empty = obs.__class__(**{**obs.__dict__, "intr_mask": np.zeros_like(obs.intr_mask)})
@@ -88,11 +83,11 @@ def test_climb_if_worth_it_weighs_the_remaining_route(sa_net, obs):
     """Without an energy weight every climb is worth it (always-climb where climbing is
     possible); with one, only aircraft with enough route left climb, and the shorter the route
     left the likelier they hold."""
-    free = make_policy("climb-if-worth-it:rho=0.3,energy=0", sa_net)
+    free = resolve_policy("climb-if-worth-it:rho=0.3,energy=0", sa_net)
     can = obs.action_mask[..., 2] & obs.active
     a = free.act(obs)
     assert (a[can] == 2).all() and (a[obs.active & ~can] == 1).all()
-    costly = make_policy("climb-if-worth-it:rho=0.1,energy=0.5", sa_net)
+    costly = resolve_policy("climb-if-worth-it:rho=0.1,energy=0.5", sa_net)
     b = costly.act(obs)
     climb, hold = can & (b == 2), can & (b == 1)
     assert climb.any() and hold.any()
@@ -101,7 +96,9 @@ def test_climb_if_worth_it_weighs_the_remaining_route(sa_net, obs):
         c, h = climb & (obs.layer == layer), hold & (obs.layer == layer)
         if c.any() and h.any():
             assert obs.remaining_m[c].min() > obs.remaining_m[h].max()
-    assert (make_policy("climb-if-worth-it:rho=0,energy=1", sa_net).act(obs)[obs.active] == 1).all()
+    assert (
+        resolve_policy("climb-if-worth-it:rho=0,energy=1", sa_net).act(obs)[obs.active] == 1
+    ).all()
 
 
 @pytest.mark.parametrize(
@@ -110,4 +107,4 @@ def test_climb_if_worth_it_weighs_the_remaining_route(sa_net, obs):
 )  # fmt: skip
 def test_climb_if_worth_it_checks_its_weights(sa_net, name):
     with pytest.raises(ValueError, match="rho|climb-if-worth-it"):
-        make_policy(name, sa_net)
+        resolve_policy(name, sa_net)

@@ -2,8 +2,7 @@
 
 import pytest
 
-from quietsky.experiments.simulate import run_episodes
-from quietsky.policies import make_policy
+from quietsky.compose import resolve_policy, run_episodes
 from quietsky.pretrained import available, index, resolve
 
 RHOS = [round(0.1 * k, 10) for k in range(11)]
@@ -70,7 +69,7 @@ def test_bad_pretrained_names(sa_net):
         resolve("pretrained:rho=0.33")
     with pytest.raises(ValueError, match="expected pretrained:rho=R"):
         resolve("pretrained:beta=1")
-    assert make_policy("pretrained:rho=0.3", sa_net).needs_intruders
+    assert resolve_policy("pretrained:rho=0.3", sa_net).needs_intruders
 
 
 @pytest.mark.slow
@@ -101,7 +100,7 @@ def test_a_sweep_of_the_shipped_policies_reproduces_their_recorded_episodes(tmp_
 
 
 @pytest.mark.slow
-def test_pretrained_sweeps_refuse_what_is_not_shipped():
+def test_pretrained_sweeps_refuse_what_is_not_shipped(run_cli):
     from quietsky.experiments.sweep import SweepConfig, SweepError
 
     with pytest.raises(SweepError, match="one seed"):
@@ -110,23 +109,19 @@ def test_pretrained_sweeps_refuse_what_is_not_shipped():
         SweepConfig(rhos=(0.33,), seeds=1, source="pretrained")
     with pytest.raises(SweepError, match="unknown source"):
         SweepConfig(rhos=(0.0,), source="downloaded")
-    import subprocess
-
-    from tests.builders import quietsky_cmd
-
     for args, match in (
         (["reproduce", "--quick", "--pretrained"], "choose one"),
         (["sweep", "--pretrained", "--seeds", "2"], "one seed (--seeds 1)"),
         (["sweep", "--pretrained", "--rho", "0.25"], "no pretrained policy for rho = 0.25"),
     ):
-        p = subprocess.run([*quietsky_cmd(), *args], capture_output=True, text=True)
+        p = run_cli(*args, via="script")
         assert p.returncode == 2 and match in p.stderr, (args, p.stderr)
 
 
 @pytest.mark.slow
 def test_the_conditioned_policy_is_shipped_and_flies_at_any_rho(sa_net, one_thread):
     """pretrained:conditioned: one policy whose behaviour follows the rho it is given."""
-    from quietsky.experiments.resolve import resolve_run
+    from quietsky.compose import resolve_run
 
     cond = index()["conditioned"]
     assert cond["recipe"]["rho_range"] == [0.0, 0.3] and resolve("pretrained:conditioned").exists()

@@ -1,8 +1,6 @@
 """Bad scenario files fail with a message naming the file, the table row and the key (acceptance 6)."""
 
 import re
-import subprocess
-import sys
 
 import pytest
 
@@ -599,31 +597,30 @@ def test_crossing_reverse_lanes_warn_at_distance_zero():
     assert "comes within 0 m of its reverse link 'AABB'" in w.message
 
 
-def _validate_cli(path, *extra):
-    return subprocess.run(
-        [sys.executable, "-m", "quietsky.cli", "scenario", "validate", *extra, str(path)],
-        capture_output=True,
-        text=True,
-        timeout=120,
+@pytest.fixture
+def validate_cli(run_cli):
+    """``python -m quietsky.cli scenario validate [EXTRA] PATH``."""
+    return lambda path, *extra: run_cli(
+        "scenario", "validate", *extra, path, via="module", timeout=120
     )
 
 
-def test_validate_prints_warnings_and_strict_fails(tmp_path):
+def test_validate_prints_warnings_and_strict_fails(tmp_path, validate_cli):
     p = tmp_path / "rev.toml"
     p.write_text(REVERSE)
-    ok = _validate_cli(p)
+    ok = validate_cli(p)
     assert ok.returncode == 0, ok.stderr
     lines = ok.stdout.splitlines()
     assert lines[0].startswith(f"warning: {p}: [network] links[3] ('BBAA'), line 23: link 'BBAA'")
     assert lines[1].startswith(f"OK: {p}: 3 vertiports, 4 links")
-    strict = _validate_cli(p, "--strict")
+    strict = validate_cli(p, "--strict")
     assert strict.returncode == 2
     assert strict.stdout.startswith(f"warning: {p}: [network] links[3]")
     assert "OK:" not in strict.stdout
     assert strict.stderr.strip() == f"error: {p}: 1 warning(s) and --strict"
     clean = tmp_path / "clean.toml"
     clean.write_text(BASE)
-    p = _validate_cli(clean, "--strict")
+    p = validate_cli(clean, "--strict")
     assert p.returncode == 0 and p.stdout.startswith("OK:") and "warning: " not in p.stdout
 
 
@@ -677,15 +674,15 @@ def test_south_austin_loads_and_warns_only_about_reverse_lanes():
     assert all("pass within d_LOS" in w.message for w in ws)
 
 
-def test_south_austin_validates_with_warnings_and_fails_strict(tmp_path):
+def test_south_austin_validates_with_warnings_and_fails_strict(tmp_path, validate_cli):
     from importlib import resources
 
     p = tmp_path / "sa.toml"
     p.write_text((resources.files("quietsky.scenario") / "data" / "south-austin.toml").read_text())
-    ok = _validate_cli(p)
+    ok = validate_cli(p)
     assert ok.returncode == 0 and ok.stdout.count("warning: ") == 19
     assert ok.stdout.splitlines()[-1].startswith("OK: ")
-    strict = _validate_cli(p, "--strict")
+    strict = validate_cli(p, "--strict")
     assert strict.returncode == 2 and "19 warning(s) and --strict" in strict.stderr
 
 

@@ -2,7 +2,6 @@
 whole generated scenarios that validate, fly and scale with the traffic asked for."""
 
 import itertools
-import subprocess
 
 import numpy as np
 import pytest
@@ -21,7 +20,6 @@ from quietsky.scenario.generate import (
     shortest_paths,
     weighted_kmeans,
 )
-from tests.builders import quietsky_cmd
 
 
 def test_gabriel_graph_of_a_square_with_a_centre():
@@ -83,20 +81,17 @@ def test_same_seed_same_city_other_seed_other_city():
     assert a != city_toml(generate_city(CityParams(12, 1.0, seed=6)))
 
 
-def test_the_cli_writes_a_city_that_flies(tmp_path):
-    q = quietsky_cmd()
+def test_the_cli_writes_a_city_that_flies(tmp_path, run_cli):
     out = tmp_path / "c.toml"
-    r = subprocess.run(
-        [*q, "scenario", "generate", "--vertiports", "8", "--traffic", "0.5", "--out", str(out)],
-        capture_output=True, text=True, timeout=120,
+    r = run_cli(
+        "scenario", "generate", "--vertiports", "8", "--traffic", "0.5", "--out", out,
+        via="script", timeout=120,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert "8 vertiports" in r.stdout
-    v = subprocess.run([*q, "scenario", "validate", "--strict", str(out)], capture_output=True,
-                       text=True, timeout=120)  # fmt: skip
+    v = run_cli("scenario", "validate", "--strict", out, via="script", timeout=120)
     assert v.returncode == 0, v.stdout + v.stderr
-    again = subprocess.run([*q, "scenario", "generate", "--out", str(out)], capture_output=True,
-                           text=True, timeout=120)  # fmt: skip
+    again = run_cli("scenario", "generate", "--out", out, via="script", timeout=120)
     assert again.returncode == 2 and "already exists" in again.stderr
 
 
@@ -108,12 +103,11 @@ def test_bad_parameters():
 
 
 def test_every_flight_of_a_generated_city_arrives():
-    from quietsky.experiments.simulate import run_episodes
+    from quietsky.compose import resolve_policy, run_episodes
     from quietsky.network import build_network
-    from quietsky.policies import make_policy
 
     sc = parse_scenario(city_toml(generate_city(CityParams(8, 0.5, seed=1))), "gen.toml")
     net = build_network(sc)
-    (rec,) = run_episodes(net, make_policy("always-climb", net), 1, 0, 1)
+    (rec,) = run_episodes(net, resolve_policy("always-climb", net), 1, 0, 1)
     assert rec.scalars["aircraft_done"] == sc.num_aircraft and not rec.scalars["truncated"]
     assert rec.scalars["clean_top_layer_fraction"] > 0.1  # short trips: climbs take a while

@@ -14,14 +14,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from quietsky.agent.ppo import Budget, make_train_config, train
-from quietsky.experiments.simulate import run_episodes
+from quietsky.compose import record_episode, resolve_policy, run_episodes
 from quietsky.io import json_text
 from quietsky.network import build_network
-from quietsky.policies import make_policy
 from quietsky.scenario import parse_scenario
 from quietsky.viz.noise_map import compute_grid
 from quietsky.viz.replay import render_html
-from quietsky.viz.trajectory import record_episode
 from tests.builders import latlon
 
 
@@ -123,7 +121,7 @@ def test_every_valid_scenario_runs_every_command_core(tmp_path_factory, text):
     sc = parse_scenario(text, str(path))  # valid by construction: the validator accepts it
     net = build_network(sc)
     # simulate
-    (rec,) = run_episodes(net, make_policy("random", net), 1, seed=3, num_envs=1)
+    (rec,) = run_episodes(net, resolve_policy("random", net), 1, seed=3, num_envs=1)
     assert rec.scalars["aircraft_done"] + rec.scalars["truncated"] >= 1
     json.loads(json_text(rec.scalars))  # the results are writable as strict JSON
     # train one update
@@ -131,7 +129,7 @@ def test_every_valid_scenario_runs_every_command_core(tmp_path_factory, text):
     res = train(cfg, tmp / "run", Budget(updates=1))
     assert res.updates == 1 and np.isfinite(res.history[-1]["mean_reward"])
     # replay and noise map
-    traj, _ = record_episode(net, make_policy("always-climb", net), 0, None, "always-climb")
+    traj, _ = record_episode(net, resolve_policy("always-climb", net), 0, None, "always-climb")
     assert render_html(traj, net, tmp / "r.html").stat().st_size > 1000
     grid = compute_grid(traj, net, 1000.0)
     assert np.isfinite(grid.leq_db).all()

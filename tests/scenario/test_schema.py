@@ -7,7 +7,6 @@ import itertools
 import json
 import math
 import re
-import subprocess
 import sys
 from importlib import resources
 
@@ -423,58 +422,55 @@ def test_loader_range_checks_record_their_bounds():
 # -- the command line -----------------------------------------------------------------------------
 
 
-def cli(*args, cwd=None):
-    cmd = [sys.executable, "-m", "quietsky.cli", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=cwd)
-
-
-def test_cli_new_writes_a_file_that_validate_accepts(tmp_path):
+def test_cli_new_writes_a_file_that_validate_accepts(tmp_path, run_cli):
     path = tmp_path / "sub" / "mycity.toml"
-    p = cli("scenario", "new", "mycity", "--out", str(path))
+    p = run_cli("scenario", "new", "mycity", "--out", str(path), via="module")
     assert p.returncode == 0, p.stderr
     assert str(path) in p.stdout
     assert f"quietsky scenario validate {path}" in p.stdout
     assert f"quietsky simulate --scenario {path}" in p.stdout
     assert path.read_text() == template("mycity")
-    v = cli("scenario", "validate", str(path))
+    v = run_cli("scenario", "validate", str(path), via="module")
     assert v.returncode == 0, v.stderr
     assert v.stdout.startswith("OK:") and "20 aircraft" in v.stdout
-    strict = cli("scenario", "validate", "--strict", str(path))  # no warnings either
+    strict = run_cli(
+        "scenario", "validate", "--strict", str(path), via="module"
+    )  # no warnings either
     assert strict.returncode == 0 and "warning" not in strict.stdout, strict.stdout + strict.stderr
 
 
-def test_cli_new_defaults_to_name_toml_in_the_current_directory(tmp_path):
-    p = cli("scenario", "new", "town", cwd=tmp_path)
+def test_cli_new_defaults_to_name_toml_in_the_current_directory(tmp_path, run_cli):
+    p = run_cli("scenario", "new", "town", cwd=tmp_path, via="module")
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "town.toml").read_text() == template("town")
 
 
-def test_cli_new_refuses_to_overwrite_without_force(tmp_path):
+def test_cli_new_refuses_to_overwrite_without_force(tmp_path, run_cli):
     path = tmp_path / "mine.toml"
     path.write_text("# my work\n")
-    p = cli("scenario", "new", "mycity", "--out", str(path))
+    p = run_cli("scenario", "new", "mycity", "--out", str(path), via="module")
     assert p.returncode == 2
     assert "--force" in p.stderr and str(path) in p.stderr and "Traceback" not in p.stderr
     assert path.read_text() == "# my work\n"
-    p = cli("scenario", "new", "mycity", "--out", str(path), "--force")
+    p = run_cli("scenario", "new", "mycity", "--out", str(path), "--force", via="module")
     assert p.returncode == 0, p.stderr
     assert path.read_text() == template("mycity")
 
 
-def test_cli_new_refuses_a_bad_name(tmp_path):
-    p = cli("scenario", "new", "my city", cwd=tmp_path)
+def test_cli_new_refuses_a_bad_name(tmp_path, run_cli):
+    p = run_cli("scenario", "new", "my city", cwd=tmp_path, via="module")
     assert p.returncode == 2
     assert p.stderr.startswith("error: ") and "letters, digits" in p.stderr
     assert list(tmp_path.iterdir()) == []
 
 
-def test_cli_schema_prints_and_writes_valid_json(tmp_path):
-    p = cli("scenario", "schema")
+def test_cli_schema_prints_and_writes_valid_json(tmp_path, run_cli):
+    p = run_cli("scenario", "schema", via="module")
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout) == json_schema()
     assert p.stdout.startswith('{\n  "$schema"')  # indent 2
     out = tmp_path / "schemas" / "quietsky-scenario.json"
-    p = cli("scenario", "schema", "--out", str(out))
+    p = run_cli("scenario", "schema", "--out", str(out), via="module")
     assert p.returncode == 0, p.stderr
     assert str(out) in p.stdout
     assert json.loads(out.read_text()) == json_schema()

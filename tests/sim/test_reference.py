@@ -10,12 +10,14 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from quietsky import metrics as M
 from quietsky.sim.core import SimConfig, Simulator
 from quietsky.sim.separation import los_in_interval
 from quietsky.sim.state import SCHEDULE_FIELDS
-from tests.test_separation import slow_paths_intersect, slow_remaining_path
+from tests.sim.test_separation import slow_paths_intersect, slow_remaining_path
 
 D = 150.0
 
@@ -171,7 +173,15 @@ def mid_episode(sa_net):
     return sim
 
 
-def test_results_invariant_to_slot_permutation(mid_episode, rng):
+#: each example flies the rest of two South Austin episodes (~1 s): few of them
+FEW = settings(max_examples=2, deadline=None)
+
+
+@FEW
+@given(seed=st.integers(0, 2**32 - 1))
+@example(seed=12345)  # the original case (the rng fixture's seed)
+def test_results_invariant_to_slot_permutation(mid_episode, seed):
+    rng = np.random.default_rng(seed)
     a = finish(clone(mid_episode))
     b_sim = clone(mid_episode)
     permute_slots(b_sim, rng.permutation(b_sim.max_aircraft))
@@ -185,7 +195,11 @@ def test_results_invariant_to_slot_permutation(mid_episode, rng):
                 assert rb[k] == pytest.approx(ra[k], rel=1e-9, abs=1e-9), k
 
 
-def test_inactive_slots_change_nothing(mid_episode, rng):
+@FEW
+@given(seed=st.integers(0, 2**32 - 1))
+@example(seed=12345)  # the original case (the rng fixture's seed)
+def test_inactive_slots_change_nothing(mid_episode, seed):
+    rng = np.random.default_rng(seed)
     a = finish(clone(mid_episode))
     b_sim = clone(mid_episode)
     st, ms = b_sim.state, b_sim.metrics

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from quietsky.geometry import segments_intersect
@@ -49,7 +49,11 @@ def test_close_pairs_equals_loop(rng, rv):
         assert got == slow_close_pairs(x, y, z, mask, 900.0, rv)
 
 
-def test_close_pairs_permutation_and_inactive_garbage(rng):
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+@example(seed=12345)  # the original case (the rng fixture's seed)
+def test_close_pairs_permutation_and_inactive_garbage(seed):
+    rng = np.random.default_rng(seed)
     x, y, z, mask = random_state(rng)
     e, i, j = close_pairs(x, y, z, mask, 900.0)
     ref = set(zip(e.tolist(), i.tolist(), j.tolist()))

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from quietsky import noise
+from quietsky.compose import record_episode, resolve_policy
 from quietsky.network import build_network
-from quietsky.policies import make_policy
 from quietsky.scenario import parse_scenario
 from quietsky.viz.noise_map import compute_grid
-from quietsky.viz.trajectory import Trajectory, record_episode
-from tests.builders import quietsky_cmd, scenario_toml
+from quietsky.viz.trajectory import Trajectory
+from tests.builders import quietsky_process, scenario_toml
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 REQUIRE_BROWSER = os.environ.get("QUIETSKY_REQUIRE_BROWSER") == "1"
@@ -80,7 +80,7 @@ def test_grid_over_a_hand_built_scenario():
         [("AB", 0.0)],
     )
     net = build_network(parse_scenario(text, "one.toml"))
-    traj, _ = record_episode(net, make_policy("hold-lowest", net), 0, policy_name="hold-lowest")
+    traj, _ = record_episode(net, resolve_policy("hold-lowest", net), 0, policy_name="hold-lowest")
     grid = compute_grid(traj, net, 250.0)
     assert grid.flights == 1
     # on the track, away from take-off and arrival: the level-flight value at 1000 ft
@@ -95,12 +95,8 @@ def test_grid_over_a_hand_built_scenario():
 
 
 def _replay(out, *extra):
-    p = subprocess.run(
-        [*quietsky_cmd(), "replay", "--policy", "always-climb", "--out", str(out), *extra],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    # the run_cli fixture's subprocess (a module-scoped fixture cannot use run_cli itself)
+    p = quietsky_process("replay", "--policy", "always-climb", "--out", out, *extra, timeout=600)
     assert p.returncode == 0, p.stderr
     return out
 
@@ -183,7 +179,7 @@ def test_trajectory_round_trip_and_bad_files(tmp_path):
         [("AB", 0.0), ("AB", 30.0)],
     )
     net = build_network(parse_scenario(text, "t.toml"))
-    traj, res = record_episode(net, make_policy("always-climb", net), 3, policy_name="ac")
+    traj, res = record_episode(net, resolve_policy("always-climb", net), 3, policy_name="ac")
     p = traj.save(tmp_path / "t.traj.npz")
     back = Trajectory.load(p)
     assert back.meta == traj.meta
@@ -204,27 +200,12 @@ def test_trajectory_round_trip_and_bad_files(tmp_path):
             Trajectory.load(tmp_path / "edited.traj.npz")
 
 
-def test_noise_map_compare_cli(tmp_path, city):
+def test_noise_map_compare_cli(tmp_path, city, run_cli):
     out = tmp_path / "nm"
-    p = subprocess.run(
-        [
-            *quietsky_cmd(),
-            "noise-map",
-            "--policy",
-            "hold-lowest",
-            "--compare",
-            "always-climb",
-            "--scenario",
-            str(city),
-            "--grid-m",
-            "200",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    p = run_cli(
+        "noise-map", "--policy", "hold-lowest", "--compare", "always-climb", "--scenario", city,
+        "--grid-m", "200", "--out", out, via="script", timeout=600,
+    )  # fmt: skip
     assert p.returncode == 0, p.stderr
     for name in (
         "noise_map.png",
@@ -243,18 +224,5 @@ def test_noise_map_compare_cli(tmp_path, city):
     assert "> 45 dB(A)" in table and "> 55 dB(A)" in table
     header = (out / "noise_grid.csv").read_text().splitlines()[0]
     assert header == "lat_deg,lon_deg,x_m,y_m,leq_db"
-    p = subprocess.run(
-        [
-            *quietsky_cmd(),
-            "noise-map",
-            "--policy",
-            "hold-lowest",
-            "--grid-m",
-            "0",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-    )
+    p = run_cli("noise-map", "--policy", "hold-lowest", "--grid-m", "0", "--out", out, via="script")
     assert p.returncode == 2 and "argument --grid-m: expected a finite number in (0" in p.stderr
