@@ -77,6 +77,43 @@ def test_add_fields_types_flags_and_literals():
     assert "--old-mode" not in p.format_help()
 
 
+def test_an_unset_default_is_told_by_the_docstrings_none_clause():
+    @dataclasses.dataclass(frozen=True)
+    class Cfg:
+        a: int | None = None
+        """first; None: all of them"""
+        b: str | None = None
+        """second (None: the checkpoint's)"""
+        c: int | None = None
+        """third; None: never"""
+        d: int | None = None
+        """fourth, None: not a closing clause"""
+
+    p = argparse.ArgumentParser()
+    add_fields(p, Cfg, ["a", "b", "c", "d"], c=dict(default_text="--other"))
+    helps = {a.dest: a.help for a in p._actions if a.dest in "abcd"}
+    assert helps == {
+        "a": "first (default: all of them)",
+        "b": "second (default: the checkpoint's)",
+        "c": "third (default: --other)",
+        "d": "fourth, None: not a closing clause",
+    }
+
+
+def _parsers(parser, name="quietsky"):
+    yield name, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub_name, sub in action.choices.items():
+                yield from _parsers(sub, f"{name} {sub_name}")
+
+
+def test_no_help_text_says_none():
+    """An unset default is told in words ("default: the checkpoint's"), never as None."""
+    said = [name for name, p in _parsers(build_parser()) if "None" in p.format_help()]
+    assert said == []
+
+
 @pytest.mark.parametrize(
     "argv, dest, value",
     [

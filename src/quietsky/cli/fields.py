@@ -14,6 +14,7 @@ import ast
 import dataclasses
 import functools
 import inspect
+import re
 import textwrap
 import types
 import typing
@@ -96,7 +97,11 @@ def option_kwargs(cls: type, name: str, more: str = "", default_text: str | None
             out["choices"] = list(choices)
     if not kw.get("required"):
         out["default"] = default
-    text = field_doc(cls, name) + more
+    text = field_doc(cls, name)
+    if default is None:  # "...; None: X" says what unset means: the default shown
+        text, unset = _none_clause(text)
+        default_text = unset if default_text is None else default_text
+    text += more
     if default_text is not None:
         text += f" (default: {default_text})"
     elif default is not None and default is not False:
@@ -104,6 +109,15 @@ def option_kwargs(cls: type, name: str, more: str = "", default_text: str | None
     out["help"] = text.replace("%", "%%")
     out.update(kw)
     return out
+
+
+def _none_clause(doc: str) -> tuple[str, str | None]:
+    """``doc`` without its closing ``; None: X`` or ``(None: X)`` clause, and ``X`` (None
+    where it has none): the help shows it as the default."""
+    m = re.search(r"(?:; None: (?P<a>[^;]+)|\s*\(None: (?P<b>[^()]+)\))$", doc)
+    if m is None:
+        return doc, None
+    return doc[: m.start()], m.group("a") or m.group("b")
 
 
 def add_alias(parser, new: str, old: str) -> None:

@@ -6,6 +6,7 @@ from quietsky.cli import args as A
 from quietsky.cli import bench, bench_scale, viz
 from quietsky.cli.fields import add_fields
 from quietsky.cli.options import GRID_M, MIN_SECONDS, int_list, scale_levels
+from quietsky.commands.tools import EpisodeSource
 from quietsky.env.config import EnvConfig
 from quietsky.sim.config import SimConfig
 
@@ -14,7 +15,7 @@ def add_viz_commands(sub) -> None:
     rpl = sub.add_parser("replay", help="record an episode and render it (GIF and HTML)")
     rpl.add_argument("--policy", help="baseline, checkpoint path or pretrained:rho=R")
     rpl.add_argument("--trajectory", help="render a saved .traj.npz instead of recording")
-    rpl.add_argument("--scenario", help="default: south-austin (or the checkpoint's)")
+    add_fields(rpl, EpisodeSource, ["scenario"])
     rpl.add_argument("--seed", type=A.seed, default=0)
     rpl.add_argument("--greedy", action="store_true")
     A.add_threads(rpl)
@@ -29,7 +30,7 @@ def add_viz_commands(sub) -> None:
     nm.add_argument("--trajectory", help="use a saved .traj.npz instead of recording")
     nm.add_argument("--compare", help="a second policy: difference map and area table")
     nm.add_argument("--compare-trajectory", help="a second saved trajectory")
-    nm.add_argument("--scenario")
+    add_fields(nm, EpisodeSource, ["scenario"])
     nm.add_argument("--seed", type=A.seed, default=0)
     nm.add_argument("--greedy", action="store_true")
     A.add_threads(nm)
