@@ -32,8 +32,9 @@ FULL = SweepConfig(
 #: updates of a per-ρ cell, drawing half its episodes at ρ = 0 (the safe end, the hardest to
 #: learn) and the rest spread over the live range; snapshots every 20 updates for the learning
 #: curves, evaluated on 10 of the 100 episodes at FRONT_CURVE_UPDATES. The budgets come from
-#: those curves (README, "Results: the learned-front study"): the per-ρ front still gained from
-#: 120 to 240 updates, the conditioned one from 240 to 480.
+#: those curves (docs/results.md, "Results: the learned-front study"): the per-ρ front still
+#: gained from 120 to 240 updates, the conditioned one up to 720 (within 2 % of its best from
+#: there) and 960.
 FRONT = SweepConfig(
     rhos=(0.0, 0.05, 0.1, 0.15, 0.2, 0.3),
     seeds=3,
@@ -41,12 +42,12 @@ FRONT = SweepConfig(
     train_updates=240,
     eval_episodes=100,
     conditioned=True,
-    conditioned_updates=480,
+    conditioned_updates=960,
     conditioned_rhos=(0.0, 0.0, 0.0, 0.0, 0.02, 0.05, 0.1, 0.3),
     snapshot_every=20,
 )
 FRONT_CURVE_EPISODES = 10
-FRONT_CURVE_UPDATES = (20, 40, 80, 120, 240, 480)
+FRONT_CURVE_UPDATES = (20, 40, 80, 120, 240, 480, 720, 960)
 
 
 def pretrained_study(episodes: int | None = None) -> SweepConfig:
