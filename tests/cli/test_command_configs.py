@@ -3,14 +3,11 @@
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 from pathlib import Path
 
 import pytest
 
-from quietsky.cli.fields import field_docs
-from quietsky.cli.parser import build_parser
 from quietsky.commands.episodes import DEFAULTS, EpisodesConfig
 from quietsky.commands.study import (
     CurveConfig,
@@ -20,25 +17,12 @@ from quietsky.commands.study import (
     sweep_from_args,
 )
 from quietsky.errors import ConfigError
-
-CONFIGS = (EpisodesConfig, ExecutorConfig, ReproduceConfig, CurveConfig, PlotConfig)
-
-
-@pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)
-def test_every_field_has_a_docstring(cls):
-    docs = field_docs(cls)
-    assert [f.name for f in dataclasses.fields(cls)] == list(docs)
-    assert all(docs.values())
-
-
-def _parse(*argv):
-    ns = build_parser().parse_args(list(argv))
-    return ns, copy.deepcopy(vars(ns))
+from tests.cli import parse_cli
 
 
 @pytest.mark.parametrize("command", ["simulate", "evaluate"])
 def test_episodes_config_keeps_each_commands_defaults(command):
-    ns, before = _parse(command, "--policy", "hold-lowest")
+    ns, before = parse_cli(command, "--policy", "hold-lowest")
     cfg = EpisodesConfig.from_args(ns, command)
     assert vars(ns) == before  # the namespace is left as it is
     assert (cfg.command, cfg.episodes, cfg.num_envs) == (
@@ -50,7 +34,7 @@ def test_episodes_config_keeps_each_commands_defaults(command):
 
 
 def test_episodes_config_reads_every_option():
-    ns, _ = _parse(
+    ns, _ = parse_cli(
         "simulate", "--episodes", "3", "--seed", "7", "--num-envs", "2", "--rho", "0.2",
         "--timing", "paper", "--greedy", "--threads", "2", "--dcb", "5", "--dcb-node",
         "vertiports=8", "--dcb-replan", "60", "--out", "x", "--sim-backend", "builtin",
@@ -69,34 +53,36 @@ def test_episodes_config_reads_every_option():
 
 
 def test_sweep_configs_from_one_function():
-    ns, before = _parse("sweep", "--rho", "0,1", "--seeds", "1", "--workers", "2")
+    ns, before = parse_cli("sweep", "--rho", "0,1", "--seeds", "1", "--workers", "2")
     cfg, ex = sweep_from_args(ns)
     assert vars(ns) == before
     assert cfg.rhos == (0.0, 1.0) and cfg.seeds == 1 and cfg.source == "train"
     assert ex == ExecutorConfig(out=Path("runs/sweep-fast"), workers=2)
-    cfg, ex = sweep_from_args(_parse("sweep", "--rho", "0.2", "--pretrained")[0])
+    cfg, ex = sweep_from_args(parse_cli("sweep", "--rho", "0.2", "--pretrained")[0])
     assert cfg.seeds == 1 and cfg.source == "pretrained" and ex.out == Path("runs/sweep-pretrained")
 
 
 def test_reproduce_config():
-    ns, before = _parse("reproduce", "--quick", "--episodes", "5")
+    ns, before = parse_cli("reproduce", "--quick", "--episodes", "5")
     cfg = ReproduceConfig.from_args(ns, ["reproduce", "--quick", "--episodes", "5"])
     assert vars(ns) == before
     assert cfg.study == "quick" and cfg.sweep is not None and cfg.sweep.eval_episodes == 5
     assert cfg.executor.out == Path("runs/reproduce-quick") and cfg.curve is None
     assert cfg.command == "quietsky reproduce --quick --episodes 5"
-    front = ReproduceConfig.from_args(_parse("reproduce", "--front")[0], [])
+    front = ReproduceConfig.from_args(parse_cli("reproduce", "--front")[0], [])
     assert front.command == "quietsky reproduce --front" and front.curve is not None
-    beyond = ReproduceConfig.from_args(_parse("reproduce", "--beyond")[0], [])
+    beyond = ReproduceConfig.from_args(parse_cli("reproduce", "--beyond")[0], [])
     assert beyond.sweep is None and beyond.beyond_episodes == 10
     with pytest.raises(ConfigError, match="different studies"):
-        ReproduceConfig.from_args(_parse("reproduce", "--quick", "--front")[0], [])
+        ReproduceConfig.from_args(parse_cli("reproduce", "--quick", "--front")[0], [])
 
 
 def test_curve_and_plot_configs():
-    cfg = CurveConfig.from_args(_parse("curve", "s", "--updates", "40,80", "--modes", "greedy")[0])
+    cfg = CurveConfig.from_args(
+        parse_cli("curve", "s", "--updates", "40,80", "--modes", "greedy")[0]
+    )
     assert cfg == CurveConfig(Path("s"), modes=("greedy",), updates=(40, 80))
     with pytest.raises(ConfigError, match="update counts"):
-        CurveConfig.from_args(_parse("curve", "s", "--updates", "0")[0])
-    plot = PlotConfig.from_args(_parse("plot", "runs/sw")[0])
+        CurveConfig.from_args(parse_cli("curve", "s", "--updates", "0")[0])
+    plot = PlotConfig.from_args(parse_cli("plot", "runs/sw")[0])
     assert plot == PlotConfig(Path("runs/sw"), Path("runs/sw/figures"))

@@ -10,6 +10,7 @@ from typing import Literal
 
 import pytest
 
+import quietsky.commands as C
 from quietsky.agent.config import Budget, ModelConfig, PPOConfig, TrainConfig, make_train_config
 from quietsky.cli.fields import add_alias, add_fields, field_docs
 from quietsky.cli.parser import build_parser
@@ -19,9 +20,16 @@ from quietsky.experiments.sweep.config import SweepConfig
 from quietsky.sim.config import SimConfig
 
 CONFIGS = (EnvConfig, SimConfig, ModelConfig, PPOConfig, SweepConfig, TrainConfig, Budget)
+#: every typed command config (quietsky.commands.*), RunConfig among them
+COMMAND_CONFIGS = [
+    cls
+    for mod in (C.train, C.episodes, C.study, C.tools, C.kit)
+    for cls in vars(mod).values()
+    if dataclasses.is_dataclass(cls) and cls.__module__ == mod.__name__
+]
 
 
-@pytest.mark.parametrize("cls", [*CONFIGS, RunConfig], ids=lambda c: c.__name__)
+@pytest.mark.parametrize("cls", [*CONFIGS, *COMMAND_CONFIGS], ids=lambda c: c.__name__)
 def test_every_config_field_has_a_docstring(cls):
     docs = field_docs(cls)
     assert [f.name for f in dataclasses.fields(cls)] == list(docs)
