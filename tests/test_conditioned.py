@@ -7,7 +7,7 @@ import pytest
 
 from quietsky.env import ENV_ID, make
 from quietsky.errors import ConfigError
-from quietsky.experiments.sweep import SweepConfig, SweepResults, run_sweep
+from quietsky.experiments.sweep import SweepConfig, SweepError, SweepResults, run_sweep
 
 
 def test_each_env_draws_its_rho_per_episode_and_the_reward_uses_it(crossing_scenario):
@@ -186,3 +186,50 @@ def test_a_conditioned_study_cell(crossing_scenario, tmp_path):
     assert all(f.hv_conditioned is not None for f in fronts)
     done = json.loads((tmp_path / "cells/conditioned-seed0/done.json").read_text())
     assert len(done["evals"]) == 6  # 3 rho x 2 modes, every file hashed
+
+
+def test_a_conditioned_only_study_and_its_export(crossing_scenario, tmp_path, run_cli):
+    """``--conditioned-only``: no per-rho cells, the conditioned policy evaluated on the grid,
+    its fronts and figures, and ``pretrained export`` ships it beside the per-rho set."""
+    from quietsky.experiments.figures import plot_all
+    from quietsky.experiments.front import front_report
+    from quietsky.experiments.pretrained import PRETRAINED_DIR, export_pretrained
+
+    with pytest.raises(SweepError, match="conditioned_only needs conditioned"):
+        SweepConfig(rhos=(0.0,), conditioned_only=True)
+    cfg = SweepConfig(
+        rhos=(0.0, 1.0), seeds=1, scenario=str(crossing_scenario), train_updates=1,
+        eval_episodes=2, conditioned=True, conditioned_only=True,
+        baselines=("always-climb", "hold-lowest"),
+    )  # fmt: skip
+    out = tmp_path / "sweep"
+    run_sweep(cfg, out, backend="local", workers=1)
+    assert sorted(p.name for p in (out / "cells").iterdir()) == ["conditioned-seed0"]
+    res = SweepResults.load(out)
+    assert {r["policy"] for r in res.rows} == {
+        "conditioned-sampled", "conditioned-greedy", "always-climb", "hold-lowest"
+    }  # fmt: skip
+    for f in front_report(res.rows):  # its policies are the learned front
+        assert f.hv_learned == f.hv_conditioned and f.front_learned
+    stems = {p.stem for p in plot_all(res, tmp_path / "figures")}
+    assert {"fig1_altitude_clean", "fig2_noise_box_paper", "fig5_pareto"} <= stems
+    # exported into a copy of the shipped set: the per-rho policies stay as they are
+    dest = tmp_path / "shipped"
+    dest.mkdir()
+    shipped = json.loads((PRETRAINED_DIR / "index.json").read_text())
+    (dest / "index.json").write_text(json.dumps(shipped))
+    idx = export_pretrained(out, 0, dest, command="test")
+    assert idx["policies"] == shipped["policies"]
+    cond = idx["conditioned"]
+    assert cond["cell"] == "conditioned-seed0" and cond["recipe"]["rho_range"] == [0.0, 1.0]
+    assert (dest / "conditioned.pt").read_bytes() == (
+        out / "cells/conditioned-seed0/best.pt"
+    ).read_bytes()
+    evals = json.loads((out / "cells/conditioned-seed0/eval-greedy-rho1.json").read_text())
+    los = [e["scalars"]["clean_los_events"] for e in evals["episodes"]]
+    assert cond["evaluation"]["greedy"]["1"]["clean_los_events"]["mean"] == pytest.approx(
+        np.mean(los)
+    )
+    assert json.loads((dest / "index.json").read_text()) == json.loads(json.dumps(idx))
+    p = run_cli("sweep", "--rho", "0", "--conditioned-only", "--out", tmp_path / "x", via="script")
+    assert p.returncode == 2 and "conditioned_only needs conditioned" in p.stderr

@@ -53,6 +53,7 @@ def add_study_commands(sub) -> None:
             "rhos": "--rho",
             "seeds": "--seeds",
             "conditioned": "--conditioned",
+            "conditioned_only": "--conditioned-only",
             "conditioned_rhos": "--conditioned-rhos",
             "conditioned_updates": "--conditioned-updates",
             "snapshot_every": "--snapshot-every",

@@ -40,15 +40,22 @@ def sweep(cfg: SweepConfig, executor: ExecutorConfig, quiet: bool = False) -> in
         )
     finally:
         bar.close()
-    print(
-        f"sweep finished: {len(cfg.rhos)} rho"
+    per_rho = (
+        f"{len(cfg.rhos)} rho"
         + (
             f" x {len(cfg.energy_weights)} energy weights ({len(cfg.grid())} on the simplex)"
             if any(cfg.energy_weights)
             else ""
         )
         + f" x {cfg.seeds} seed(s) + "
-        + (f"{cfg.seeds} rho-conditioned + " if cfg.conditioned else "")
+    )
+    cond = f"{cfg.seeds} rho-conditioned" if cfg.conditioned else ""
+    if cfg.conditioned_only:
+        cond += f" (evaluated at {len(cfg.rhos)} rho)"
+    print(
+        "sweep finished: "
+        + ("" if cfg.conditioned_only else per_rho)
+        + (f"{cond} + " if cond else "")
         + f"{len(cfg.baselines)} baselines -> {out}/ (results.csv, zones.csv.gz, summary.csv)"
     )
     print(f"figures: quietsky plot {out} --out {out / 'figures'}")
@@ -134,12 +141,26 @@ def cmd_pretrained(args) -> int:
                 f"  pretrained:conditioned  one policy for every rho in [{lo:g}, {hi:g}] "
                 f"(evaluate --rho R)  ({cond['file']})"
             )
+            for rho, s in (cond.get("evaluation") or {}).get("sampled", {}).items():
+                print(
+                    f"    at rho={rho:<4}  clean LOS {s['clean_los_events']['mean']:6.1f}  "
+                    f"clean noise {s['clean_median_noise_increase_db']['mean']:.2f} dB  "
+                    f"top {s['clean_top_layer_fraction']['mean']:.3f}"
+                )
         return 0
     from quietsky.experiments.pretrained import PRETRAINED_DIR, export_pretrained
 
     assert cfg.sweep is not None  # export has a sweep
     dest = A.out_dir(cfg.to or PRETRAINED_DIR, "--to")
+    from quietsky.experiments.sweep import read_sweep_config
+
     idx = export_pretrained(cfg.sweep, cfg.seed, dest, command=cfg.command)
-    verb = "re-recorded the evaluations of" if "re_recorded" in idx["recipe"] else "exported"
-    print(f"{verb} {len(idx['policies'])} policies in {dest}/")
+    sweep = read_sweep_config(cfg.sweep)
+    if sweep.conditioned_only:
+        what = "the conditioned policy" if sweep.source == "train" else "its evaluations"
+        print(f"{'exported' if sweep.source == 'train' else 're-recorded'} {what} in {dest}/")
+        return 0
+    verb = "re-recorded the evaluations of" if sweep.source == "pretrained" else "exported"
+    cond = " and the conditioned policy" if sweep.conditioned else ""
+    print(f"{verb} {len(idx['policies'])} policies{cond} in {dest}/")
     return 0

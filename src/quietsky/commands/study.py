@@ -64,6 +64,7 @@ def sweep_from_args(ns) -> tuple[SweepConfig, ExecutorConfig]:
         train_updates=ns.updates,
         eval_episodes=ns.episodes,
         conditioned=ns.conditioned,
+        conditioned_only=ns.conditioned_only,
         conditioned_updates=ns.conditioned_updates,
         conditioned_rhos=ns.conditioned_rhos,
         snapshot_every=ns.snapshot_every,

@@ -69,11 +69,14 @@ def _layers(rows: list[dict], protocol: str) -> list[str]:
     )
 
 
-def fig_altitude(res: SweepResults, protocol: str, out: Path, plt) -> list[Path]:
+def fig_altitude(
+    res: SweepResults, protocol: str, out: Path, plt, family: str = "learned"
+) -> list[Path]:
     """Figure 1: the altitude distribution over the layers, one panel per rho, learned
-    policies sampled and greedy; the files written."""
+    policies (of ``family``: learned, per rho, or conditioned) sampled and greedy; the files
+    written."""
     groups = _groups(res.rows)
-    rhos = _rhos(groups, "learned-sampled")
+    rhos = _rhos(groups, f"{family}-sampled")
     layers = _layers(res.rows, protocol)
     n = len(rhos)
     cols = min(n, 4)
@@ -88,7 +91,8 @@ def fig_altitude(res: SweepResults, protocol: str, out: Path, plt) -> list[Path]
     )
     x = np.arange(len(layers))
     for ax, rho in zip(axes.flat, rhos):
-        for k, (pol, color) in enumerate(zip(LEARNED, ("tab:blue", "tab:orange"))):
+        pols = LEARNED if family == "learned" else CONDITIONED
+        for k, (pol, color) in enumerate(zip(pols, ("tab:blue", "tab:orange"))):
             rs = groups.get((pol, rho))
             if not rs:
                 continue
@@ -100,7 +104,7 @@ def fig_altitude(res: SweepResults, protocol: str, out: Path, plt) -> list[Path]
                 yerr=[s["ci95"] for s in st],
                 color=color,
                 capsize=2,
-                label=pol.replace("learned-", ""),
+                label=pol.replace(f"{family}-", ""),
             )
         ax.set_title(f"ρ = {rho:g}")
         ax.set_xticks(x, [z.replace("ft", "") for z in layers], rotation=0)
@@ -119,17 +123,20 @@ def fig_altitude(res: SweepResults, protocol: str, out: Path, plt) -> list[Path]
     return paths
 
 
-def fig_noise_box(res: SweepResults, protocol: str, out: Path, plt) -> list[Path]:
-    """Figure 2: noise increase per zone and episode, one box per rho (whiskers at the
-    extremes); the files written."""
-    rhos = _rhos(_groups(res.rows), "learned-sampled")
+def fig_noise_box(
+    res: SweepResults, protocol: str, out: Path, plt, family: str = "learned"
+) -> list[Path]:
+    """Figure 2: noise increase per zone and episode of the sampled policies of ``family``,
+    one box per rho (whiskers at the extremes); the files written."""
+    sampled = f"{family}-sampled"
+    rhos = _rhos(_groups(res.rows), sampled)
     key = "clean_increase_energy_db" if protocol == "clean" else "paper_mean_increase_db"
     data = []
     for rho in rhos:
         vals = [
             float(z[key])
             for z in res.zones
-            if z["policy"] == "learned-sampled"
+            if z["policy"] == sampled
             and z["rho"] != ""
             and float(z["rho"]) == rho
             and (
@@ -344,17 +351,22 @@ def fig_pareto(res: SweepResults, out: Path, plt) -> list[Path]:
 
 def plot_all(results: str | Path | SweepResults, out_dir: str | Path) -> list[Path]:
     """Every figure of a sweep into ``out_dir``; returns the files written: figures 1-5 of the
-    per-rho policies without an energy term (a sweep of energy cells only has none), and the
-    energy fronts of a 2-D weight sweep."""
+    per-rho policies without an energy term (a sweep of energy cells only has none; a
+    conditioned-only sweep: of its conditioned policies), and the energy fronts of a 2-D weight
+    sweep."""
     res = results if isinstance(results, SweepResults) else SweepResults.load(results)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     plt = pyplot()
     paths: list[Path] = []
-    if any(r["policy"] == "learned-sampled" for r in res.rows):  # the per-rho figures
+    pols = {r["policy"] for r in res.rows}
+    # the per-rho figures: of the per-rho policies, else (a conditioned-only sweep) of the
+    # conditioned one at the grid's rho
+    family = next((f for f in ("learned", "conditioned") if f"{f}-sampled" in pols), None)
+    if family is not None:
         for protocol in PROTOCOLS:
-            paths += fig_altitude(res, protocol, out, plt)
-            paths += fig_noise_box(res, protocol, out, plt)
+            paths += fig_altitude(res, protocol, out, plt, family)
+            paths += fig_noise_box(res, protocol, out, plt, family)
             paths += fig_top_vs_noise(res, protocol, out, plt)
             paths += fig_los_vs_noise(res, protocol, out, plt)
         paths += fig_pareto(res, out, plt)

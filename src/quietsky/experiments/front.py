@@ -90,7 +90,7 @@ class Front:
     anchors: dict  # noise_lo, noise_hi, los_hi
     points: tuple[Point, ...]
     normalised: np.ndarray  # [n, 2]
-    hv_learned: float  # the per-rho policies (every learned policy if none is conditioned)
+    hv_learned: float  # the per-rho policies (every learned one if none or all are conditioned)
     hv_baselines: float
     hv_union: float
     front_learned: tuple[str, ...]  # by noise; policies at one point are all listed
@@ -147,6 +147,8 @@ def front_of(points: Sequence[Point], protocol: str) -> Front:
     learned = np.array([p.learned for p in points])
     cond = np.array([p.family == "conditioned" for p in points])
     per_rho = learned & ~cond
+    if not per_rho.any():  # a conditioned-only study: its policies are the learned front
+        per_rho = learned
 
     def hv(mask):
         return hypervolume(xy[mask]) if mask.any() else 0.0

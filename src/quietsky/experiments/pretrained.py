@@ -25,7 +25,10 @@ RECORDED = EVAL_KEYS  # the headline metrics of a training run's evaluations
 def export_pretrained(
     sweep_dir: str | Path, seed: int = 0, dest: str | Path = PRETRAINED_DIR, command: str = ""
 ) -> dict:
-    """Copy ``best.pt`` of every (ρ, ``seed``) cell to ``dest`` and write ``index.json``."""
+    """Copy ``best.pt`` of every (ρ, ``seed``) cell, and of the conditioned cell of ``seed`` if
+    the sweep has one, to ``dest`` and write ``index.json`` with their recorded evaluations. A
+    conditioned-only sweep ships its conditioned policy alone: the per-rho set at ``dest``
+    stays. A sweep of the shipped policies (``--pretrained``) re-records their evaluations."""
     src = Path(sweep_dir)
     if not src.is_dir():
         raise ConfigError(f"{src}: not a directory (expected a finished sweep's --out)")
@@ -36,6 +39,11 @@ def export_pretrained(
         raise ConfigError(f"seed {seed} is not in the sweep (seeds 0..{cfg.seeds - 1})")
     out = Path(dest)
     out.mkdir(parents=True, exist_ok=True)
+    if cfg.conditioned_only:  # the conditioned policy joins the shipped per-rho set
+        index = _existing_index(out, cfg, seed, command)
+        index["conditioned"] = _ship_conditioned_cell(src, cfg, seed, out, command)
+        atomic_write_json(out / "index.json", index)
+        return index
     policies = {}
     for rho in cfg.rhos:
         cell = Cell("train", rho, seed)
@@ -51,18 +59,57 @@ def export_pretrained(
             "evaluation": _evaluations(run, cfg, sha),
         }
     index = {
-        "recipe": {
-            "command": command,
-            "sweep": cfg.to_dict(),
-            "seed": seed,
-            "selection": "best.pt: best periodic evaluation (greedy, held-out seeds) "
-            "by return per aircraft",
-            "evaluation": f"{cfg.eval_episodes} episodes from seed {cfg.eval_seed}",
-        },
+        "recipe": _recipe(cfg, seed, command),
         "policies": policies,
     }
+    if cfg.conditioned:
+        index["conditioned"] = _ship_conditioned_cell(src, cfg, seed, out, command)
     atomic_write_json(out / "index.json", index)
     return index
+
+
+def _recipe(cfg: SweepConfig, seed: int, command: str) -> dict:
+    """How a sweep's exported policies were made and evaluated (the index records it)."""
+    return {
+        "command": command,
+        "sweep": cfg.to_dict(),
+        "seed": seed,
+        "selection": "best.pt: best periodic evaluation (greedy, held-out seeds) "
+        "by return per aircraft",
+        "evaluation": f"{cfg.eval_episodes} episodes from seed {cfg.eval_seed}",
+    }
+
+
+def _existing_index(out: Path, cfg: SweepConfig, seed: int, command: str) -> dict:
+    """The index at ``out`` (the shipped per-rho policies a conditioned-only export keeps), or a
+    new one with none."""
+    path = out / "index.json"
+    if path.exists():
+        return read_json_file(path, "pretrained index", ("recipe", "policies"))
+    return {"recipe": _recipe(cfg, seed, command), "policies": {}}
+
+
+def _ship_conditioned_cell(src: Path, cfg: SweepConfig, seed: int, out: Path, command: str):
+    """Copy the ``best.pt`` of the sweep's conditioned cell of ``seed`` to ``out`` as
+    ``conditioned.pt``; its index entry, with the cell's evaluations at every rho of the grid."""
+    cell = Cell("conditioned", None, seed)
+    run = _finished_run(cell, src)
+    data = (run / "best.pt").read_bytes()
+    sha = hashlib.sha256(data).hexdigest()
+    run_cfg = read_json_file(run / "config.json", "run configuration", ("env",))
+    evaluation = _conditioned_evaluations(run, cell, cfg, sha)
+    atomic_write_bytes(out / "conditioned.pt", data)
+    return {
+        "file": "conditioned.pt",
+        "sha256": sha,
+        "cell": cell.name,
+        "recipe": {
+            **_recipe(cfg, seed, command),
+            "rho_range": rho_span(run_cfg["env"]),
+            "config": run_cfg,
+        },
+        "evaluation": evaluation,
+    }
 
 
 def _evaluations(run: Path, cfg: SweepConfig, sha: str) -> dict:
@@ -80,6 +127,18 @@ def _evaluations(run: Path, cfg: SweepConfig, sha: str) -> dict:
             ],
         }
     return evals
+
+
+def _conditioned_evaluations(run: Path, cell: Cell, cfg: SweepConfig, sha: str) -> dict:
+    """mode -> rho -> summary: the recorded evaluations of a conditioned cell's ``best.pt``
+    (``sha``) at every rho of the grid."""
+    evaluation: dict = {mode: {} for mode in cfg.eval_modes}
+    for mode, rho, name in cell.evaluations(cfg):
+        blob = read_json_file(run / name, "cell evaluation", ("episodes",))
+        if blob.get("checkpoint_sha256") != sha:
+            raise ConfigError(f"{run}: {name} is not the evaluation of best.pt")
+        evaluation[mode][f"{rho:g}"] = _summary(blob["episodes"])
+    return evaluation
 
 
 def _summary(episodes: list[dict]) -> dict:
@@ -107,7 +166,11 @@ def rerecord_pretrained(src: Path, cfg: SweepConfig, dest: Path) -> dict:
     if not index_path.exists():
         raise ConfigError(f"{index_path}: no pretrained index to re-record")
     index = read_json_file(index_path, "pretrained index", ("recipe", "policies"))
-    recipe = index["recipe"]["sweep"]
+    cond = index.get("conditioned")
+    if cfg.conditioned_only and cond is None:
+        raise ConfigError(f"{index_path}: no conditioned policy to re-record")
+    own = cfg.conditioned_only and "sweep" in cond["recipe"]  # evaluated by its own recipe
+    recipe = (cond if own else index)["recipe"]["sweep"]
     have = json.loads(json.dumps(cfg.to_dict()))  # the form the index stores (lists)
     for key in ("eval_episodes", "eval_seed", "env_preset", "scenario", "eval_modes"):
         want, got = recipe[key], have[key]
@@ -115,22 +178,20 @@ def rerecord_pretrained(src: Path, cfg: SweepConfig, dest: Path) -> dict:
             raise ConfigError(
                 f"{src}/sweep.json: {key} is {got!r}, the recorded evaluations used {want!r}"
             )
-    for rho_key, entry in index["policies"].items():
-        run = _finished_run(Cell("train", float(rho_key), 0), src, entry)
-        entry["evaluation"] = _evaluations(run, cfg, entry["sha256"])
-    cond = index.get("conditioned")
+    if not cfg.conditioned_only:  # else a sweep of the shipped conditioned policy alone
+        for rho_key, entry in index["policies"].items():
+            run = _finished_run(Cell("train", float(rho_key), 0), src, entry)
+            entry["evaluation"] = _evaluations(run, cfg, entry["sha256"])
     if cond is not None and cfg.conditioned:  # the rho-conditioned policy, at every rho
         cell = Cell("conditioned", None, 0)
         run = _finished_run(cell, src, cond)
-        cond["evaluation"] = {mode: {} for mode in cfg.eval_modes}
-        for mode, rho, name in cell.evaluations(cfg):
-            eps = read_json_file(run / name, "cell evaluation", ("episodes",))["episodes"]
-            cond["evaluation"][mode][f"{rho:g}"] = _summary(eps)
+        cond["evaluation"] = _conditioned_evaluations(run, cell, cfg, cond["sha256"])
     from quietsky import __version__
 
-    index["recipe"]["re_recorded"] = (
-        f"quietsky {__version__}: quietsky sweep --pretrained --episodes {cfg.eval_episodes} "
-        "--out DIR, then quietsky pretrained export DIR"
+    flags = " --conditioned --conditioned-only" if cfg.conditioned_only else ""
+    (cond if own else index)["recipe"]["re_recorded"] = (
+        f"quietsky {__version__}: quietsky sweep --pretrained{flags} --episodes "
+        f"{cfg.eval_episodes} --out DIR, then quietsky pretrained export DIR"
     )
     atomic_write_json(index_path, index)
     return index
@@ -141,23 +202,3 @@ def rho_span(env: dict) -> list[float]:
     vals = env.get("rho_range") or env.get("rho_values")
     assert vals is not None  # a conditioned run trained on a range or a list
     return [min(vals), max(vals)]
-
-
-def ship_conditioned(run_dir: str | Path, command: str, dest: str | Path = PRETRAINED_DIR) -> dict:
-    """Make ``run_dir/best.pt`` (a rho-conditioned training run) the shipped
-    ``pretrained:conditioned``; its evaluation is recorded by re-recording from a
-    ``sweep --pretrained --conditioned`` (:func:`rerecord_pretrained`)."""
-    run, out = Path(run_dir), Path(dest)
-    cfg = read_json_file(run / "config.json", "run configuration", ("env",))
-    if not cfg["env"].get("rho_input"):
-        raise ConfigError(f"{run}: not a rho-conditioned run (train --rho LO:HI)")
-    data = (run / "best.pt").read_bytes()
-    atomic_write_bytes(out / "conditioned.pt", data)
-    index = read_json_file(out / "index.json", "pretrained index", ("policies",))
-    index["conditioned"] = {
-        "file": "conditioned.pt",
-        "sha256": hashlib.sha256(data).hexdigest(),
-        "recipe": {"command": command, "rho_range": rho_span(cfg["env"]), "config": cfg},
-    }
-    atomic_write_json(out / "index.json", index)
-    return index

@@ -89,10 +89,13 @@ def recorded_sha(path: Path) -> str | None:
 
 
 def cells_of(cfg: SweepConfig) -> list[Cell]:
-    """Every cell of the sweep: the baselines, one training run per (rho, energy weight, seed),
-    and one rho-conditioned run per seed when asked."""
+    """Every cell of the sweep: the baselines, one training run per (rho, energy weight, seed)
+    (none when ``conditioned_only``), and one rho-conditioned run per seed when asked."""
     train = [
-        Cell("train", rho, seed, energy=w) for seed in range(cfg.seeds) for rho, w in cfg.grid()
+        Cell("train", rho, seed, energy=w)
+        for seed in range(cfg.seeds)
+        for rho, w in cfg.grid()
+        if not cfg.conditioned_only
     ]
     cond = [Cell("conditioned", None, seed) for seed in range(cfg.seeds)] if cfg.conditioned else []
     return [Cell("baseline", baseline=b) for b in cfg.baselines] + train + cond

@@ -112,6 +112,9 @@ class SweepConfig:
     conditioned_rhos: tuple[float, ...] | None = None
     """the list each rho-conditioned policy draws its training rho from, a value given twice
     drawn twice as often (None: uniform on the grid's range)"""
+    conditioned_only: bool = False
+    """only the rho-conditioned policies (conditioned): no per-rho cells are trained, the rho
+    grid is where the conditioned policies are evaluated"""
     snapshot_every: int | None = None
     """keep each cell's best.pt every this many updates (cells/<cell>/snapshots/; a multiple
     of the preset's evaluation interval, 10 for fast) for learning curves (quietsky curve)"""
@@ -159,6 +162,8 @@ class SweepConfig:
                 raise SweepError(f"conditioned_rhos must be rho values in [0, 1], got {cr!r}")
             if not self.conditioned:
                 raise SweepError("conditioned_rhos needs conditioned (--conditioned)")
+        if self.conditioned_only and not self.conditioned:
+            raise SweepError("conditioned_only needs conditioned (--conditioned)")
         if self.snapshot_every is not None:
             every = PPO_PRESETS[self.preset].eval_every if self.preset in PPO_PRESETS else 1
             if self.snapshot_every % every:
@@ -206,7 +211,7 @@ class SweepConfig:
             if self.seeds != 1:
                 raise SweepError("a sweep of the pretrained policies has one seed (--seeds 1)")
             missing = [r for r in self.rhos if not any(abs(r - h) < 1e-9 for h in have)]
-            if missing:
+            if missing and not self.conditioned_only:
                 raise SweepError(
                     f"no pretrained policy for rho = {missing[0]:g}; shipped: "
                     f"{', '.join(f'{h:g}' for h in have) or 'none'}"
