@@ -17,6 +17,7 @@ from quietsky.experiments.sweep import (
     parse_rho_range,
     run_sweep,
 )
+from quietsky.experiments.sweep.cells import longest_first
 
 FIGURES = {
     f"fig{i}_{name}_{p}"
@@ -159,6 +160,15 @@ def test_cells_and_statistics():
     cfg = SweepConfig(rhos=(0.0, 0.5), seeds=2)
     cells = cells_of(cfg)
     assert len(cells) == 5 + 4 and cells[0].kind == "baseline"
+    # started longest first: the conditioned runs, then the per-rho ones, the baselines last
+    cfg = SweepConfig(rhos=(0.0, 0.5), seeds=2, train_updates=240, conditioned=True,
+                      conditioned_updates=960)  # fmt: skip
+    order = [c.name for c in longest_first(cells_of(cfg), cfg)]
+    assert order[:2] == ["conditioned-seed0", "conditioned-seed1"]
+    assert order[2:6] == ["rho0-seed0", "rho0.5-seed0", "rho0-seed1", "rho0.5-seed1"]
+    assert order[6:] == list(cfg.baselines)
+    pre = SweepConfig(rhos=(0.0, 0.1), seeds=1, source="pretrained", conditioned=True)
+    assert [c.kind for c in longest_first(cells_of(pre), pre)][:2] == ["conditioned", "train"]
     assert rankdata([3, 1, 2, 2]).tolist() == [4.0, 1.0, 2.5, 2.5]
     assert spearman([0, 1, 2, 3], [1, 3, 7, 20]) == pytest.approx(1.0)
     assert spearman([0, 1, 2, 3], [5, 4, 2, 1]) == pytest.approx(-1.0)

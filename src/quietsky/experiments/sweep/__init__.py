@@ -35,7 +35,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 from quietsky.errors import DataError
-from quietsky.experiments.sweep.cells import Cell, cells_of, recorded_sha, run_cell
+from quietsky.experiments.sweep.cells import (
+    Cell,
+    cells_of,
+    longest_first,
+    recorded_sha,
+    run_cell,
+)
 from quietsky.experiments.sweep.config import (
     EVAL_MODES,
     SOURCES,
@@ -101,7 +107,7 @@ def run_sweep(
     out = Path(out_dir)
     with DirLock(out, "sweep"):
         _claim_directory(cfg, out, scenario_sha, allow_scenario_change)
-        todo = [c for c in cells_of(cfg) if not c.done(out)]
+        todo = longest_first([c for c in cells_of(cfg) if not c.done(out)], cfg)
         if todo:
             kw = {"allow_scenario_change": allow_scenario_change}
             if backend == "ray":

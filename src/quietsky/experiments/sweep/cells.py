@@ -13,6 +13,10 @@ from quietsky.experiments.sweep.config import BASELINE_KEYS, SweepConfig, rho_te
 from quietsky.io import atomic_write_bytes, atomic_write_json, file_sha256, read_json_file
 from quietsky.lock import DirLock
 
+#: an evaluation episode's work in PPO updates, roughly (one update: 16 envs x 32 steps and
+#: its learning phase; an episode: ~650 steps of one env batched with the others)
+EPISODE_COST = 0.8
+
 
 @dataclass(frozen=True)
 class Cell:
@@ -41,6 +45,15 @@ class Cell:
         if self.kind == "conditioned" and cfg.conditioned_updates is not None:
             return cfg.conditioned_updates
         return cfg.train_updates
+
+    def cost(self, cfg: SweepConfig) -> float:
+        """This cell's expected work in PPO updates (an evaluation episode counted as
+        ``EPISODE_COST`` updates): the sweep starts the longest cells first, so a long cell
+        does not run alone at the end while the other workers idle."""
+        if self.kind == "baseline":
+            return cfg.eval_episodes * EPISODE_COST / 4  # no network to run
+        updates = 0 if cfg.source == "pretrained" else self.updates(cfg)
+        return updates + len(self.evaluations(cfg)) * cfg.eval_episodes * EPISODE_COST
 
     def evaluations(self, cfg: SweepConfig) -> list[tuple[str, float, str]]:
         """(mode, rho, file name) of each evaluation of a learned cell: one per mode, or for
@@ -99,6 +112,12 @@ def cells_of(cfg: SweepConfig) -> list[Cell]:
     ]
     cond = [Cell("conditioned", None, seed) for seed in range(cfg.seeds)] if cfg.conditioned else []
     return [Cell("baseline", baseline=b) for b in cfg.baselines] + train + cond
+
+
+def longest_first(cells, cfg: SweepConfig) -> list[Cell]:
+    """``cells`` in the order a sweep starts them: by :meth:`Cell.cost`, longest first (equal
+    cells keep their order). A cell's result does not depend on when it runs."""
+    return sorted(cells, key=lambda c: -c.cost(cfg))
 
 
 # -- one cell (runs in a worker process) ----------------------------------------------------------
