@@ -47,7 +47,8 @@ class RunConfig:
     preset: str = "fast"
     """PPO preset: fast or paper"""
     env_preset: str = "default"
-    """env preset: default (corrected MDP), paper (the reference's), rich, risk, rich-risk"""
+    """env preset: default (corrected MDP), paper (the reference's), rich, risk, rich-risk,
+    rich-route-risk"""
     seed: int = 0
     """random seed: one seed gives one result"""
     snapshot_every: int | None = None

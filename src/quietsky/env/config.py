@@ -81,8 +81,9 @@ class EnvConfig:
     """observation features: base (the reference's information) or rich (heading, remaining
     route, hubs, intruder bearing and closure; observation.py)"""
     separation_term: str = "count"
-    """separation term of the reward: count (n_same, spec 5.3) or risk (predicted closest
-    approach within 60 s below d_LOS; reward.py)"""
+    """separation term of the reward: count (n_same, spec 5.3), risk (straight-line predicted
+    closest approach within 60 s below d_LOS) or route-risk (the same along the routes;
+    reward.py)"""
     rho_input: bool = False
     """rho-conditioned policies: the env's rho is an ownship feature"""
     rho_range: tuple[float, float] | None = None
@@ -150,8 +151,8 @@ class EnvConfig:
             object.__setattr__(self, "rho_values", tuple(float(v) for v in rv))
         if self.reward == "paper" and self.separation_term != "count":
             raise ConfigError(
-                "separation_term 'risk' needs reward 'default' (the paper reward is the "
-                "reference's count term)"
+                f"separation_term {self.separation_term!r} needs reward 'default' (the paper "
+                "reward is the reference's count term)"
             )
         if self.reward == "paper" and self.energy_weight:
             raise ConfigError("energy_weight needs reward 'default' (the paper reward has none)")
@@ -215,6 +216,7 @@ ENV_PRESETS = {
     "rich": EnvConfig(obs_features="rich"),
     "risk": EnvConfig(separation_term="risk"),
     "rich-risk": EnvConfig(obs_features="rich", separation_term="risk"),
+    "rich-route-risk": EnvConfig(obs_features="rich", separation_term="route-risk"),
 }
 
 

@@ -28,6 +28,10 @@
 ``separation_term = "risk"`` (default reward only) replaces ``n_same`` by ``n_risk``
 (:func:`conflict_counts`): the aircraft within the communication distance and the vertical
 threshold whose straight-line predicted closest approach within 60 s is below the LOS distance.
+``separation_term = "route-risk"`` predicts along the routes instead
+(:func:`route_conflict_counts`): each aircraft flies on along its own remaining route at its
+ground speed, so a conflict beyond a turn (a merge, a crossing after a waypoint) counts as
+soon as it is within 60 s, where the straight line sees it only after the last turn.
 
 ``energy_weight = w_E > 0`` (default reward only) adds an energy term with its own weight, the
 three weights on the simplex::
@@ -62,11 +66,12 @@ from quietsky.metrics import paper_gate_ft
 from quietsky.units import M_TO_FT, PAPER_M_TO_FT
 
 REWARD_VARIANTS = ("default", "paper")
-SEPARATION_TERMS = ("count", "risk")
+SEPARATION_TERMS = ("count", "risk", "route-risk")
 ENERGY_TERMS = ("power", "per-climb")
 PER_CLIMB_PENALTY = 0.05  # the fixed penalty per climb of energy_term "per-climb"
 STEP_S = 4.0  # the decision interval every per-step reward term refers to (spec: 4 s)
 RISK_LOOKAHEAD_S = 60.0  # the risk term's horizon: predicted closest approach within it
+ROUTE_RISK_STEP_S = 2.0  # route-risk: the predicted positions are compared every this often
 
 
 @dataclass(frozen=True)
@@ -156,6 +161,19 @@ def same_layer_counts(
     return np.bincount(fi[sel], minlength=E * A).reshape(E, A)
 
 
+def _risk_candidates(sim, pairs: PairTable, vertical_threshold_m: float):
+    """(own, other) flat indices of the pairs a risk term examines: the other airborne, within
+    the communication distance and the vertical threshold, the ownship acted in the last step
+    and is at or above the lowest layer."""
+    st, net = sim.state, sim.net
+    sep = net.scenario.separation
+    fi, fj = pairs.f_own, pairs.f_other
+    sel = (pairs.d_m < sep.communication_distance_m) & (np.abs(pairs.dz_m) < vertical_threshold_m)
+    sel &= st.acted.reshape(-1)[fi] & st.airborne.reshape(-1)[fj]
+    sel &= st.alt_m.reshape(-1)[fi] >= net.layers_m[0] - 1e-6
+    return fi[sel], fj[sel]
+
+
 def conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
     """n_risk [E, A]: other airborne aircraft within the communication distance, less than the
     vertical threshold above or below, whose straight-line predicted horizontal closest
@@ -163,11 +181,7 @@ def conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.nd
     acted in the last step; a conflict measured directly instead of by crowding)."""
     st, net = sim.state, sim.net
     sep = net.scenario.separation
-    fi, fj = pairs.f_own, pairs.f_other
-    sel = (pairs.d_m < sep.communication_distance_m) & (np.abs(pairs.dz_m) < vertical_threshold_m)
-    sel &= st.acted.reshape(-1)[fi] & st.airborne.reshape(-1)[fj]
-    sel &= st.alt_m.reshape(-1)[fi] >= net.layers_m[0] - 1e-6
-    fi, fj = fi[sel], fj[sel]
+    fi, fj = _risk_candidates(sim, pairs, vertical_threshold_m)
     x, y = st.x_m.reshape(-1), st.y_m.reshape(-1)
     gs = st.gs_mps.reshape(-1)
     vx, vy = st.ux.reshape(-1) * gs, st.uy.reshape(-1) * gs
@@ -180,6 +194,33 @@ def conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.nd
     cx, cy = rx + wx * t, ry + wy * t
     risky = cx * cx + cy * cy < sep.los_distance_m**2
     E, A = st.airborne.shape
+    return np.bincount(fi[risky], minlength=E * A).reshape(E, A)
+
+
+def route_conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
+    """n_risk [E, A] predicted along the routes: the pairs :func:`conflict_counts` examines
+    whose positions, each aircraft flying on along its remaining route at its ground speed
+    (held at the route's end), come within the LOS distance at some time 0, 2, ..., 60 s
+    ahead (``ROUTE_RISK_STEP_S``, ``RISK_LOOKAHEAD_S``)."""
+    st, net = sim.state, sim.net
+    sep = net.scenario.separation
+    fi, fj = _risk_candidates(sim, pairs, vertical_threshold_m)
+    E, A = st.airborne.shape
+    if not fi.size:
+        return np.zeros((E, A), dtype=np.int64)
+    route, s, gs = st.route.reshape(-1), st.s_m.reshape(-1), st.gs_mps.reshape(-1)
+    t = np.arange(0.0, RISK_LOOKAHEAD_S + 1e-9, ROUTE_RISK_STEP_S)  # [T]
+
+    def ahead(f):  # [n, T] positions along the route
+        r = np.broadcast_to(route[f][:, None], (f.size, t.size))
+        end = net.route_length_m[route[f]][:, None]
+        _, x, y = net.locate(r, np.minimum(s[f][:, None] + gs[f][:, None] * t, end))
+        return x, y
+
+    xi, yi = ahead(fi)
+    xj, yj = ahead(fj)
+    d2 = ((xi - xj) ** 2 + (yi - yj) ** 2).min(axis=1)
+    risky = d2 < sep.los_distance_m**2
     return np.bincount(fi[risky], minlength=E * A).reshape(E, A)
 
 
@@ -263,6 +304,8 @@ class Reward:
             r_noise[e, a] = noise_term(alt[e, a], self.layers_ft, self.curve, self.variant)
         if self.separation == "risk":
             n_same = conflict_counts(sim, pairs, self.vertical_threshold_m)
+        elif self.separation == "route-risk":
+            n_same = route_conflict_counts(sim, pairs, self.vertical_threshold_m)
         else:
             n_same = same_layer_counts(sim, pairs, self.vertical_threshold_m, self.variant)
         r_sep = np.zeros((E, A))

@@ -88,7 +88,7 @@ class SweepConfig:
     preset: str = "fast"
     """PPO preset: fast or paper"""
     env_preset: str = "default"
-    """env preset: default, paper, rich, risk or rich-risk"""
+    """env preset: default, paper, rich, risk, rich-risk or rich-route-risk"""
     scenario: str = "south-austin"
     """built-in name (south-austin, lakeside) or path to a scenario .toml"""
     train_updates: int = 250
