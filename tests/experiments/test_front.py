@@ -5,6 +5,7 @@ import pytest
 
 from quietsky.experiments.front import (
     Point,
+    covers,
     dominated_beyond_ci,
     front_markdown,
     front_of,
@@ -50,6 +51,14 @@ def test_dominated_beyond_ci():
     assert not dominated_beyond_ci(Point("a", 8.0, 12.0, 0.0, 0.0, True), base)  # one axis
 
 
+def test_covers_allows_a_tie_within_the_cis():
+    base = Point("b", noise=10.0, los=0.0, noise_ci=0.0, los_ci=0.0)
+    assert covers(Point("a", 8.0, 0.0, 0.5, 0.0, True), base)  # 0 LOS matched, quieter
+    assert covers(Point("a", 10.4, 0.0, 0.5, 0.0, True), base)  # noise CIs overlap
+    assert not covers(Point("a", 8.0, 0.5, 0.2, 0.2, True), base)  # LOS worse beyond the CIs
+    assert not covers(Point("a", 11.0, 0.0, 0.5, 0.0, True), base)
+
+
 def points():
     return [
         Point("always-climb", 20.0, 30.0, 0, 0),
@@ -74,6 +83,13 @@ def test_front_of_by_hand():
     # random is beaten on both means but its noise CI (23.0-23.6) overlaps ρ=0's (22.9-23.1)
     assert f.dominated_baselines == {"hold-lowest": ["learned-greedy ρ=0", "learned-greedy ρ=1"]}
     assert f.ratio == pytest.approx(f.hv_learned / f.hv_baselines)
+    # covered (within the CIs): always-climb matched by ρ=1, random by ρ=0 (its noise CI
+    # overlaps, its LOS is beaten); layer-by-route's 0 LOS is not matched by ρ=0's 2 ± 0.5
+    assert f.covered_baselines == {
+        "always-climb": ["learned-greedy ρ=1"],
+        "hold-lowest": ["learned-greedy ρ=0", "learned-greedy ρ=1"],
+        "random": ["learned-greedy ρ=0"],
+    }
 
 
 def test_front_needs_its_anchors():

@@ -17,7 +17,7 @@ Pure functions over policy summaries, both objectives minimised:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -84,6 +84,19 @@ def dominated_beyond_ci(a: Point, b: Point) -> bool:
     return (a.noise + a.noise_ci < b.noise - b.noise_ci) and (a.los + a.los_ci < b.los - b.los_ci)
 
 
+def covers(a: Point, b: Point) -> bool:
+    """``a`` dominates ``b`` or matches it, within the 95 % CIs: on each objective ``a`` is
+    better beyond both CIs or the two CIs overlap (a baseline at 0 LOS can be matched on LOS,
+    never beaten)."""
+    return all(
+        x - cx <= y + cy
+        for x, cx, y, cy in (
+            (a.noise, a.noise_ci, b.noise, b.noise_ci),
+            (a.los, a.los_ci, b.los, b.los_ci),
+        )
+    )
+
+
 @dataclass(frozen=True)
 class Front:
     protocol: str
@@ -96,6 +109,7 @@ class Front:
     front_learned: tuple[str, ...]  # by noise; policies at one point are all listed
     front_union: tuple[str, ...]
     dominated_baselines: dict  # baseline -> learned labels beating it beyond the CIs
+    covered_baselines: dict = field(default_factory=dict)  # ... covering it (covers)
     hv_conditioned: float | None = None  # the rho-conditioned policy's front, if any
 
     @property
@@ -175,6 +189,11 @@ def front_of(points: Sequence[Point], protocol: str) -> Front:
         front_learned=names(per_rho),
         front_union=names(np.ones_like(learned)),
         dominated_baselines={k: v for k, v in dominated.items() if v},
+        covered_baselines={
+            b.label: [a.label for a in points if a.learned and covers(a, b)]
+            for b in points
+            if not b.learned and any(a.learned and covers(a, b) for a in points)
+        },
     )
 
 
@@ -210,10 +229,18 @@ def front_markdown(fronts: Sequence[Front]) -> str:
         {p.label for p in fronts[0].points if not p.learned}
         - set().union(*(set(f.dominated_baselines) for f in fronts))
     )
+    uncovered = {
+        f.protocol: sorted({p.label for p in f.points if not p.learned} - set(f.covered_baselines))
+        for f in fronts
+    }
     lines += [
         "",
         f"Baselines no learned policy dominates beyond the CIs in some protocol: "
         f"{', '.join(not_dominated) or 'none'}.",
+        "Baselines no learned policy dominates or matches within the CIs (on each objective "
+        "better, or the CIs overlap): "
+        + "; ".join(f"{k}: {', '.join(v) or 'none'}" for k, v in uncovered.items())
+        + ".",
     ]
     return "\n".join(lines)
 
