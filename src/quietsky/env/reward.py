@@ -174,14 +174,19 @@ def _risk_candidates(sim, pairs: PairTable, vertical_threshold_m: float):
     return fi[sel], fj[sel]
 
 
-def conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
-    """n_risk [E, A]: other airborne aircraft within the communication distance, less than the
-    vertical threshold above or below, whose straight-line predicted horizontal closest
-    approach within the next ``RISK_LOOKAHEAD_S`` is below the LOS distance (the aircraft that
-    acted in the last step; a conflict measured directly instead of by crowding)."""
+def predicted_conflicts(
+    sim, pairs: PairTable, vertical_threshold_m: float, along_routes: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """(own, other) flat indices of the predicted conflicts among the pairs a risk term
+    examines (:func:`_risk_candidates`): the horizontal closest approach within the next
+    ``RISK_LOOKAHEAD_S`` is below the LOS distance, predicted on straight lines at the current
+    velocities, or ``along_routes``: each aircraft flying on along its remaining route at its
+    ground speed (held at the route's end), compared every ``ROUTE_RISK_STEP_S``."""
     st, net = sim.state, sim.net
     sep = net.scenario.separation
     fi, fj = _risk_candidates(sim, pairs, vertical_threshold_m)
+    if along_routes:
+        return _route_conflicts(net, st, fi, fj, sep.los_distance_m)
     x, y = st.x_m.reshape(-1), st.y_m.reshape(-1)
     gs = st.gs_mps.reshape(-1)
     vx, vy = st.ux.reshape(-1) * gs, st.uy.reshape(-1) * gs
@@ -193,21 +198,12 @@ def conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.nd
     t = np.clip(t, 0.0, RISK_LOOKAHEAD_S)
     cx, cy = rx + wx * t, ry + wy * t
     risky = cx * cx + cy * cy < sep.los_distance_m**2
-    E, A = st.airborne.shape
-    return np.bincount(fi[risky], minlength=E * A).reshape(E, A)
+    return fi[risky], fj[risky]
 
 
-def route_conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
-    """n_risk [E, A] predicted along the routes: the pairs :func:`conflict_counts` examines
-    whose positions, each aircraft flying on along its remaining route at its ground speed
-    (held at the route's end), come within the LOS distance at some time 0, 2, ..., 60 s
-    ahead (``ROUTE_RISK_STEP_S``, ``RISK_LOOKAHEAD_S``)."""
-    st, net = sim.state, sim.net
-    sep = net.scenario.separation
-    fi, fj = _risk_candidates(sim, pairs, vertical_threshold_m)
-    E, A = st.airborne.shape
+def _route_conflicts(net, st, fi, fj, los_m: float) -> tuple[np.ndarray, np.ndarray]:
     if not fi.size:
-        return np.zeros((E, A), dtype=np.int64)
+        return fi, fj
     route, s, gs = st.route.reshape(-1), st.s_m.reshape(-1), st.gs_mps.reshape(-1)
     t = np.arange(0.0, RISK_LOOKAHEAD_S + 1e-9, ROUTE_RISK_STEP_S)  # [T]
 
@@ -219,9 +215,28 @@ def route_conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) ->
 
     xi, yi = ahead(fi)
     xj, yj = ahead(fj)
-    d2 = ((xi - xj) ** 2 + (yi - yj) ** 2).min(axis=1)
-    risky = d2 < sep.los_distance_m**2
-    return np.bincount(fi[risky], minlength=E * A).reshape(E, A)
+    risky = ((xi - xj) ** 2 + (yi - yj) ** 2).min(axis=1) < los_m**2
+    return fi[risky], fj[risky]
+
+
+def conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
+    """n_risk [E, A]: other airborne aircraft within the communication distance, less than the
+    vertical threshold above or below, whose straight-line predicted horizontal closest
+    approach within the next ``RISK_LOOKAHEAD_S`` is below the LOS distance (the aircraft that
+    acted in the last step; a conflict measured directly instead of by crowding)."""
+    E, A = sim.state.airborne.shape
+    fi, _ = predicted_conflicts(sim, pairs, vertical_threshold_m)
+    return np.bincount(fi, minlength=E * A).reshape(E, A)
+
+
+def route_conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
+    """n_risk [E, A] predicted along the routes: the pairs :func:`conflict_counts` examines
+    whose positions, each aircraft flying on along its remaining route at its ground speed
+    (held at the route's end), come within the LOS distance at some time 0, 2, ..., 60 s
+    ahead (``ROUTE_RISK_STEP_S``, ``RISK_LOOKAHEAD_S``)."""
+    E, A = sim.state.airborne.shape
+    fi, _ = predicted_conflicts(sim, pairs, vertical_threshold_m, along_routes=True)
+    return np.bincount(fi, minlength=E * A).reshape(E, A)
 
 
 class Reward:
