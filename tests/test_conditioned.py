@@ -233,3 +233,37 @@ def test_a_conditioned_only_study_and_its_export(crossing_scenario, tmp_path, ru
     assert json.loads((dest / "index.json").read_text()) == json.loads(json.dumps(idx))
     p = run_cli("sweep", "--rho", "0", "--conditioned-only", "--out", tmp_path / "x", via="script")
     assert p.returncode == 2 and "conditioned_only needs conditioned" in p.stderr
+
+
+def test_re_recording_the_shipped_conditioned_policy_alone(crossing_scenario, tmp_path):
+    """``sweep --pretrained --conditioned --conditioned-only`` then ``pretrained export``: only the
+    conditioned policy's evaluation is replaced, checked against its own recipe."""
+    import shutil
+
+    from quietsky.errors import ConfigError
+    from quietsky.experiments.pretrained import PRETRAINED_DIR, export_pretrained
+
+    shipped = json.loads((PRETRAINED_DIR / "index.json").read_text())
+    preset = shipped["conditioned"]["recipe"]["sweep"]["env_preset"]
+    cfg = SweepConfig(
+        rhos=(0.0, 0.3), seeds=1, scenario=str(crossing_scenario), eval_episodes=2,
+        source="pretrained", conditioned=True, conditioned_only=True, baselines=(),
+        env_preset=preset,
+    )  # fmt: skip
+    run_sweep(cfg, tmp_path / "sweep", backend="local", workers=1)
+    dest = tmp_path / "shipped"
+    dest.mkdir()
+    index = json.loads(json.dumps(shipped))
+    index["conditioned"]["recipe"]["sweep"].update(eval_episodes=2, scenario=str(crossing_scenario))
+    (dest / "index.json").write_text(json.dumps(index))
+    shutil.copy(PRETRAINED_DIR / "conditioned.pt", dest / "conditioned.pt")
+    out = export_pretrained(tmp_path / "sweep", dest=dest)
+    assert out["policies"] == shipped["policies"]  # the per-rho set untouched
+    cond = out["conditioned"]
+    assert set(cond["evaluation"]["greedy"]) == {"0", "0.3"}
+    assert "--conditioned-only --episodes 2 " in cond["recipe"]["re_recorded"]
+    assert "re_recorded" not in out["recipe"] or out["recipe"] == shipped["recipe"]
+    index["conditioned"]["recipe"]["sweep"]["eval_seed"] += 1  # another protocol: refused
+    (dest / "index.json").write_text(json.dumps(index))
+    with pytest.raises(ConfigError, match="eval_seed is"):
+        export_pretrained(tmp_path / "sweep", dest=dest)
