@@ -257,3 +257,16 @@ def test_options_beyond_the_paper_train_and_evaluate(crossing_scenario, tmp_path
     net = build_network(load_scenario(str(crossing_scenario)))
     (rec,) = run_episodes(net, policy, 1, seed=0, num_envs=1, env_config=ckpt_cfg.env)
     assert rec.scalars["aircraft_done"] == net.num_aircraft
+
+
+def test_anneal_lr_decays_the_learning_rate_to_zero_over_the_budget(crossing_scenario, tmp_path):
+    import csv
+
+    cfg = make_train_config(
+        0.5, "fast", 0, threads=1, scenario=str(crossing_scenario), anneal_lr=True
+    )
+    run_training(cfg, tmp_path / "run", Budget(updates=4))
+    with open(tmp_path / "run" / "progress.csv") as f:
+        lr = [float(r["learning_rate"]) for r in csv.DictReader(f)]
+    base = cfg.ppo.learning_rate
+    assert lr == pytest.approx([base, 0.75 * base, 0.5 * base, 0.25 * base])

@@ -152,6 +152,9 @@ def test_run_config_from_args_is_make_train_config_and_leaves_the_namespace():
     assert run.budget == Budget(minutes=DEFAULT_MINUTES)
     assert str(run.out) == "runs/rho0.3-fast-seed2"
     assert (run.model.hidden, run.model.trunk) == (cfg.ppo.hidden, cfg.ppo.trunk)
+    assert not run.ppo.anneal_lr
+    run = RunConfig.from_args(_train_ns("--rho", "0", "--updates", "8", "--anneal-lr"))
+    assert run.ppo.anneal_lr and run.train_config == make_train_config(0.0, anneal_lr=True)
 
 
 def test_run_config_of_a_conditioned_run():

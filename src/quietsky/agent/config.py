@@ -216,12 +216,14 @@ def make_train_config(
     threads: int | None = None,
     norm_adv_by: str | None = None,
     rho_knots: tuple[float, ...] | None = None,
+    anneal_lr: bool = False,
     **env_overrides,
 ) -> TrainConfig:
     """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``,
     ``norm_adv_by`` its advantage normalisation (None: ``env`` for a rho-conditioned env, whose
     envs each have their own rho, else the preset's), ``rho_knots`` the per-rho heads of a
-    conditioned policy (None: :func:`default_knots`; ``()``: one head)."""
+    conditioned policy (None: :func:`default_knots`; ``()``: one head); ``anneal_lr`` decays the
+    learning rate linearly to 0 over an updates budget."""
     if preset not in PPO_PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
     if env_preset not in ENV_PRESETS:
@@ -241,6 +243,8 @@ def make_train_config(
         ppo = dataclasses.replace(ppo, norm_adv_by=norm_adv_by)
     if rho_knots is not None:
         ppo = dataclasses.replace(ppo, rho_knots=tuple(rho_knots))
+    if anneal_lr:
+        ppo = dataclasses.replace(ppo, anneal_lr=True)
     return TrainConfig(env, ppo, seed)
 
 

@@ -139,7 +139,7 @@ def add_train_command(sub) -> None:
     add_fields(
         tr,
         PPOConfig,
-        {"norm_adv_by": "--adv-norm", "rho_knots": "--rho-knots"},
+        {"norm_adv_by": "--adv-norm", "rho_knots": "--rho-knots", "anneal_lr": "--anneal-lr"},
         norm_adv_by=dict(
             default=None,
             default_text="env for a rho-conditioned policy, each env having its own rho; else "

@@ -101,7 +101,7 @@ class RunConfig:
         extra.update(dcb_overrides(ns.dcb, ns.dcb_node, ns.dcb_replan))
         cfg = make_train_config(
             rho, ns.preset, ns.seed, ns.env_preset, ns.threads, scenario=ns.scenario,
-            norm_adv_by=ns.adv_norm, rho_knots=ns.rho_knots, **extra,
+            norm_adv_by=ns.adv_norm, rho_knots=ns.rho_knots, anneal_lr=ns.anneal_lr, **extra,
         )  # fmt: skip
         given = ns.updates is not None or ns.steps is not None or ns.minutes is not None
         budget = Budget(
