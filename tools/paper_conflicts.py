@@ -20,30 +20,21 @@ import numpy as np
 from quietsky.compose import resolve_run, run_episodes
 from quietsky.env.observation import pair_table
 from quietsky.env.reward import default_vertical_threshold_m, predicted_conflicts
-from quietsky.sim.separation import paper_link_filter, remaining_paths_intersect
+from quietsky.sim.recorder import paper_los_pairs
 
 TERMS = {"risk": False, "route-risk": True}  # name -> along_routes
 EVAL_SEED = 20250117  # the sweeps' first evaluation seed
 
 
-def paper_los_pairs(sim, e: int) -> list[tuple[int, int]]:
-    """(slot, slot) pairs of env ``e`` in paper-protocol LOS now."""
-    st, net = sim.state, sim.net
-    idx = np.flatnonzero(st.airborne[e])
-    if idx.size < 2:
-        return []
-    x, y, z = st.x_m[e, idx], st.y_m[e, idx], st.alt_m[e, idx]
-    d2 = (x[:, None] - x) ** 2 + (y[:, None] - y) ** 2 + (z[:, None] - z) ** 2
-    ii, jj = np.nonzero(np.triu(d2 < sim.d_los_m**2, 1))
-    pi, pj = idx[ii], idx[jj]
-    zi = st.zone_iv[e]
-    ok = paper_link_filter(net.zb_link_paper[zi[pi]], net.zb_link_paper[zi[pj]], net.link_reverse)
-    pi, pj = pi[ok], pj[ok]
-    ok = remaining_paths_intersect(
-        net, st.route[e, pi], st.leg[e, pi], st.x_m[e, pi], st.y_m[e, pi],
-        st.route[e, pj], st.leg[e, pj], st.x_m[e, pj], st.y_m[e, pj],
-    )  # fmt: skip
-    return [(int(a), int(b)) for a, b in zip(pi[ok], pj[ok])]
+def env0_paper_los_pairs(sim) -> list[tuple[int, int]]:
+    """(slot, slot) pairs of env 0 in paper-protocol LOS now (the recorder's own test over
+    every pair of airborne aircraft)."""
+    st = sim.state
+    idx = np.flatnonzero(st.airborne[0])
+    ii, jj = np.triu_indices(idx.size, 1)
+    ce = np.zeros(ii.size, dtype=np.int64)
+    _, pi, pj = paper_los_pairs(sim, ce, idx[ii], idx[jj], st.zone_iv)
+    return [(int(a), int(b)) for a, b in zip(pi, pj)]
 
 
 def main() -> None:
@@ -80,7 +71,7 @@ def main() -> None:
         st.acted[:] = was_acted
         flagged.append(now)
         dist.append({})
-        current = set(paper_los_pairs(sim, 0))
+        current = set(env0_paper_los_pairs(sim))
         for a, b in current - in_los:
             events.append((k, a, b, int(st.route[0, a]), int(st.route[0, b]),
                            st.alt_m[0, a], st.target_alt_m[0, a],

@@ -219,13 +219,16 @@ def _route_conflicts(net, st, fi, fj, los_m: float) -> tuple[np.ndarray, np.ndar
     return fi[risky], fj[risky]
 
 
-def conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
+def conflict_counts(
+    sim, pairs: PairTable, vertical_threshold_m: float, along_routes: bool = False
+) -> np.ndarray:
     """n_risk [E, A]: other airborne aircraft within the communication distance, less than the
-    vertical threshold above or below, whose straight-line predicted horizontal closest
-    approach within the next ``RISK_LOOKAHEAD_S`` is below the LOS distance (the aircraft that
-    acted in the last step; a conflict measured directly instead of by crowding)."""
+    vertical threshold above or below, whose predicted horizontal closest approach within the
+    next ``RISK_LOOKAHEAD_S`` is below the LOS distance (the aircraft that acted in the last
+    step; a conflict measured directly instead of by crowding); straight-line prediction, or
+    ``along_routes`` (:func:`predicted_conflicts`)."""
     E, A = sim.state.airborne.shape
-    fi, _ = predicted_conflicts(sim, pairs, vertical_threshold_m)
+    fi, _ = predicted_conflicts(sim, pairs, vertical_threshold_m, along_routes)
     return np.bincount(fi, minlength=E * A).reshape(E, A)
 
 
@@ -234,9 +237,7 @@ def route_conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) ->
     whose positions, each aircraft flying on along its remaining route at its ground speed
     (held at the route's end), come within the LOS distance at some time 0, 2, ..., 60 s
     ahead (``ROUTE_RISK_STEP_S``, ``RISK_LOOKAHEAD_S``)."""
-    E, A = sim.state.airborne.shape
-    fi, _ = predicted_conflicts(sim, pairs, vertical_threshold_m, along_routes=True)
-    return np.bincount(fi, minlength=E * A).reshape(E, A)
+    return conflict_counts(sim, pairs, vertical_threshold_m, along_routes=True)
 
 
 class Reward:
@@ -317,10 +318,9 @@ class Reward:
             r_noise[:, :hi] = np.where(acted, self.layer_noise[st.layer[:, :hi]], 0.0)
             e, a = np.nonzero(acted & ~level)
             r_noise[e, a] = noise_term(alt[e, a], self.layers_ft, self.curve, self.variant)
-        if self.separation == "risk":
-            n_same = conflict_counts(sim, pairs, self.vertical_threshold_m)
-        elif self.separation == "route-risk":
-            n_same = route_conflict_counts(sim, pairs, self.vertical_threshold_m)
+        if self.separation in ("risk", "route-risk"):
+            along = self.separation == "route-risk"
+            n_same = conflict_counts(sim, pairs, self.vertical_threshold_m, along)
         else:
             n_same = same_layer_counts(sim, pairs, self.vertical_threshold_m, self.variant)
         r_sep = np.zeros((E, A))

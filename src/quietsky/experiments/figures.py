@@ -90,8 +90,8 @@ def fig_altitude(
         squeeze=False,
     )
     x = np.arange(len(layers))
+    pols = LEARNED if family == "learned" else CONDITIONED
     for ax, rho in zip(axes.flat, rhos):
-        pols = LEARNED if family == "learned" else CONDITIONED
         for k, (pol, color) in enumerate(zip(pols, ("tab:blue", "tab:orange"))):
             rs = groups.get((pol, rho))
             if not rs:

@@ -177,6 +177,11 @@ def front_of(points: Sequence[Point], protocol: str) -> Front:
         for b in points
         if not b.learned
     }
+    covered = {
+        b.label: [a.label for a in points if a.learned and covers(a, b)]
+        for b in points
+        if not b.learned
+    }
     return Front(
         protocol=protocol,
         anchors=anchors,
@@ -189,11 +194,7 @@ def front_of(points: Sequence[Point], protocol: str) -> Front:
         front_learned=names(per_rho),
         front_union=names(np.ones_like(learned)),
         dominated_baselines={k: v for k, v in dominated.items() if v},
-        covered_baselines={
-            b.label: [a.label for a in points if a.learned and covers(a, b)]
-            for b in points
-            if not b.learned and any(a.learned and covers(a, b) for a in points)
-        },
+        covered_baselines={k: v for k, v in covered.items() if v},
     )
 
 

@@ -128,6 +128,36 @@ def record_clean_los(sim, mo: StepMotion, near) -> None:
     st.cand_los[idx] = end_in[-1]
 
 
+def paper_los_pairs(sim, ce, ci, cj, zi: np.ndarray):
+    """(env, slot, slot) of the candidate pairs ``(ce, ci, cj)`` in paper-protocol LOS now:
+    3-D distance below d_LOS, kept by the reference's link filters (f), (g), and remaining
+    routes that cross (``zi``: each slot's zone interval)."""
+    st, net = sim.state, sim.net
+    dx = st.x_m[ce, ci] - st.x_m[ce, cj]
+    dy = st.y_m[ce, ci] - st.y_m[ce, cj]
+    dz = st.alt_m[ce, ci] - st.alt_m[ce, cj]
+    sel = dx * dx + dy * dy + dz * dz < sim.d_los_m**2
+    pe, pi, pj = ce[sel], ci[sel], cj[sel]
+    if not pe.size:
+        return pe, pi, pj
+    ok = paper_link_filter(
+        net.zb_link_paper[zi[pe, pi]], net.zb_link_paper[zi[pe, pj]], net.link_reverse
+    )
+    pe, pi, pj = pe[ok], pi[ok], pj[ok]
+    ok = remaining_paths_intersect(
+        net,
+        st.route[pe, pi],
+        st.leg[pe, pi],
+        st.x_m[pe, pi],
+        st.y_m[pe, pi],
+        st.route[pe, pj],
+        st.leg[pe, pj],
+        st.x_m[pe, pj],
+        st.y_m[pe, pj],
+    )
+    return pe[ok], pi[ok], pj[ok]
+
+
 def record_paper_samples(sim, hi: int, act: np.ndarray, zi: np.ndarray, near, first_step) -> None:
     """Decision-time samples of the paper protocol; ``near``: the pairs that could reach
     d_los during the step (every pair within it now is among them). A pair in LOS flags
@@ -153,31 +183,10 @@ def record_paper_samples(sim, hi: int, act: np.ndarray, zi: np.ndarray, near, fi
     if ce.size and sim._kernel:
         flag = sim._kernel.paper_los_flags(sim, hi, near, zi, act & ~first_step)
     elif ce.size:
-        dx = st.x_m[ce, ci] - st.x_m[ce, cj]
-        dy = st.y_m[ce, ci] - st.y_m[ce, cj]
-        dz = st.alt_m[ce, ci] - st.alt_m[ce, cj]
-        sel = dx * dx + dy * dy + dz * dz < sim.d_los_m**2
-        if sel.any():
-            pe, pi, pj = ce[sel], ci[sel], cj[sel]
-            ok = paper_link_filter(
-                net.zb_link_paper[zi[pe, pi]], net.zb_link_paper[zi[pe, pj]], net.link_reverse
-            )
-            pe, pi, pj = pe[ok], pi[ok], pj[ok]
-            ok = remaining_paths_intersect(
-                net,
-                st.route[pe, pi],
-                st.leg[pe, pi],
-                st.x_m[pe, pi],
-                st.y_m[pe, pi],
-                st.route[pe, pj],
-                st.leg[pe, pj],
-                st.x_m[pe, pj],
-                st.y_m[pe, pj],
-            )
-            own = act & ~first_step
-            pe, pi, pj = pe[ok], pi[ok], pj[ok]
-            flag[pe, pi] |= own[pe, pi]
-            flag[pe, pj] |= own[pe, pj]
+        pe, pi, pj = paper_los_pairs(sim, ce, ci, cj, zi)
+        own = act & ~first_step
+        flag[pe, pi] |= own[pe, pi]
+        flag[pe, pj] |= own[pe, pj]
     if sim._kernel:
         sim._kernel.paper_los_sample(sim, hi, flag, act & ~first_step)
     else:

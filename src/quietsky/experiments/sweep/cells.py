@@ -104,12 +104,13 @@ def recorded_sha(path: Path) -> str | None:
 def cells_of(cfg: SweepConfig) -> list[Cell]:
     """Every cell of the sweep: the baselines, one training run per (rho, energy weight, seed)
     (none when ``conditioned_only``), and one rho-conditioned run per seed when asked."""
-    train = [
-        Cell("train", rho, seed, energy=w)
-        for seed in range(cfg.seeds)
-        for rho, w in cfg.grid()
-        if not cfg.conditioned_only
-    ]
+    train = (
+        []
+        if cfg.conditioned_only
+        else [
+            Cell("train", rho, seed, energy=w) for seed in range(cfg.seeds) for rho, w in cfg.grid()
+        ]
+    )
     cond = [Cell("conditioned", None, seed) for seed in range(cfg.seeds)] if cfg.conditioned else []
     return [Cell("baseline", baseline=b) for b in cfg.baselines] + train + cond
 
