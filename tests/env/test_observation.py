@@ -138,6 +138,39 @@ def test_rich_features_tell_diverging_from_converging():
     assert before.intr[0, a, 0, 4] > 0.5 > after.intr[0, a, 0, 4]  # ahead, then behind
 
 
+def test_right_of_way_is_one_of_each_pair():
+    sim = head_on_sim()
+    st = sim.state
+    rich = build_observation(sim, ObservationConfig(num_intruders=4, features="rich"))
+    obs = build_observation(sim, ObservationConfig(num_intruders=4, features="rich-priority"))
+    assert obs.intr.shape[-1] == 9 and np.array_equal(obs.intr[..., :8], rich.intr)
+    assert np.array_equal(obs.own, rich.own)
+    a0, a1 = (int(np.flatnonzero(st.ac[0] == i)[0]) for i in (0, 1))
+    assert st.t_takeoff_s[0, a0] == st.t_takeoff_s[0, a1]  # a tie: the schedule index decides
+    assert obs.intr[0, a0, 0, 8] == 0.0 and obs.intr[0, a1, 0, 8] == 1.0
+
+
+def test_right_of_way_follows_take_off_order_on_south_austin():
+    from quietsky.compose import load_network
+    from quietsky.env.pairs import pair_table
+    from quietsky.env.rich import right_of_way
+
+    sim = Simulator(load_network("south-austin"), 1, neighbour_radius_m=2500.0)
+    climb = np.full((1, sim.max_aircraft), 2, dtype=int)
+    for _ in range(150):
+        sim.step(climb)
+    p = pair_table(sim, sim.net.scenario.separation.communication_distance_m)
+    r_ij, r_ji = right_of_way(sim, p.f_own, p.f_other), right_of_way(sim, p.f_other, p.f_own)
+    assert p.f_own.size > 20
+    assert np.array_equal(r_ij + r_ji, np.ones_like(r_ij))  # exactly one of each pair
+    t = sim.state.t_takeoff_s.reshape(-1)
+    assert np.all(r_ij[t[p.f_other] < t[p.f_own]] == 1.0)
+    assert np.all(r_ij[t[p.f_other] > t[p.f_own]] == 0.0)
+    obs = build_observation(sim, ObservationConfig(num_intruders=16, features="rich-priority"))
+    col = obs.intr[..., 8][obs.intr_mask]
+    assert 0 < col.sum() < col.size  # some rows have it, some not
+
+
 def test_unknown_feature_set():
     from quietsky.errors import ConfigError
 

@@ -339,7 +339,10 @@ def test_unknown_scenario_id_and_keyword():
 
 
 def test_presets_load():
-    assert set(ENV_PRESETS) == {"default", "paper", "rich", "risk", "rich-risk", "rich-route-risk"}
+    assert set(ENV_PRESETS) == {
+        "default", "paper", "rich", "risk", "rich-risk", "rich-route-risk",
+        "rich-risk-priority", "rich-route-risk-priority",
+    }  # fmt: skip
     paper = make(num_envs=1, preset="paper")
     assert paper.config.num_intruders == 50 and paper.sim.config.substeps == 1
     obs, _ = paper.reset()

@@ -217,6 +217,10 @@ ENV_PRESETS = {
     "risk": EnvConfig(separation_term="risk"),
     "rich-risk": EnvConfig(obs_features="rich", separation_term="risk"),
     "rich-route-risk": EnvConfig(obs_features="rich", separation_term="route-risk"),
+    "rich-risk-priority": EnvConfig(obs_features="rich-priority", separation_term="risk"),
+    "rich-route-risk-priority": EnvConfig(
+        obs_features="rich-priority", separation_term="route-risk"
+    ),
 }
 
 

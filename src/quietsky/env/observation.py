@@ -35,6 +35,9 @@ communication range; and to each intruder row its bearing relative to the ownshi
 = closing), the time to closest approach over 120 s (1 when diverging or later) and whether its
 remaining route crosses, touches or overlaps ours (1) or not (0). So a policy can tell a
 converging aircraft from a diverging one and a head-on corridor from a same-direction one.
+``rich-priority`` is ``rich`` plus, per intruder, ``right_of_way``: 1 when the intruder took off
+before the ownship (the same second: the lower schedule index), so of any pair exactly one sees
+a 1 and a shared policy can learn which of two mirror-image aircraft gives way.
 
 Intruder selection (``intruder_mode``):
 
@@ -61,10 +64,12 @@ import numpy as np
 
 from quietsky.env.pairs import PairTable, pair_table, paper_intruder_filter
 from quietsky.env.rich import (
+    PRIORITY_INTRUDER_FEATURES,
     RICH_INTRUDER_FEATURES,
     RICH_OWN_FEATURES,
     rich_intruder_features,
     rich_own_features,
+    right_of_way,
 )
 from quietsky.errors import ConfigError
 from quietsky.units import M_TO_FT
@@ -91,6 +96,10 @@ INTRUDER_MODES = ("all", "paper")
 FEATURE_SETS = {
     "base": (OWN_FEATURES, INTRUDER_FEATURES),
     "rich": (OWN_FEATURES + RICH_OWN_FEATURES, INTRUDER_FEATURES + RICH_INTRUDER_FEATURES),
+    "rich-priority": (
+        OWN_FEATURES + RICH_OWN_FEATURES,
+        INTRUDER_FEATURES + PRIORITY_INTRUDER_FEATURES,
+    ),
 }
 
 
@@ -197,7 +206,7 @@ def build_observation(
     hi = sim.window()  # slots beyond hold no aircraft in any env
 
     own_names, intr_names = FEATURE_SETS[cfg.features]
-    rich = cfg.features == "rich"
+    rich = cfg.features != "base"  # "rich" and "rich-priority" share the rich features
     own = np.zeros((E, A, len(own_names) + int(cfg.rho_input)), dtype=np.float32)
     w = present[:, :hi]
     a_lo, a_hi = _network_ambient_scale(net)
@@ -269,7 +278,9 @@ def build_observation(
             )
             mask.reshape(-1)[row] = True
         if rich:
-            flat[row, 3:] = rich_intruder_features(sim, fo, ft, d)
+            flat[row, 3:8] = rich_intruder_features(sim, fo, ft, d)
+        if cfg.features == "rich-priority":
+            flat[row, 8] = right_of_way(sim, fo, ft)
 
     layers = sc.layers_ft
     spacing = min(b - a for a, b in zip(layers, layers[1:])) if len(layers) > 1 else 1.0

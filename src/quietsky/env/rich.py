@@ -5,6 +5,12 @@ route fraction, distance to the active waypoint (the next hub's zone) over
 ``WAYPOINT_SCALE`` x the communication range. Intruder rows, after the 3 base features: bearing
 relative to the ownship's heading (sin, cos), closure rate over twice the fastest cruise TAS,
 time to closest approach over ``TCPA_HORIZON_S`` (1 when diverging), crossing remaining routes.
+
+The ``rich-priority`` set adds one intruder feature, ``right_of_way``: 1 when the intruder comes
+before the ownship in a fixed order of the aircraft (took off earlier; at the same time, the
+lower schedule index), else 0. Two aircraft in mirror-image geometries otherwise see the same
+rows and, sharing one policy, decide alike; with it exactly one of any pair sees a 1, so the
+policy can learn which of the two gives way. The order never changes during an encounter.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ RICH_INTRUDER_FEATURES = (
     "time_to_closest",
     "paths_cross",
 )
+PRIORITY_INTRUDER_FEATURES = RICH_INTRUDER_FEATURES + ("right_of_way",)
 TCPA_HORIZON_S = 120.0  # time to closest approach is scaled by this (1: diverging or later)
 WAYPOINT_SCALE = 4.0  # distance to the active waypoint in units of the communication range
 
@@ -83,3 +90,13 @@ def rich_intruder_features(sim, fo, ft, d) -> np.ndarray:
         ],
         axis=-1,
     )
+
+
+def right_of_way(sim, fo, ft) -> np.ndarray:
+    """[n] float: 1 where the intruder ``ft`` comes before the ownship ``fo`` (flat slot
+    indices) in the order of take-off time, then schedule index; else 0. Strict: of two
+    aircraft exactly one has the right of way over the other."""
+    st = sim.state
+    t, ac = st.t_takeoff_s.reshape(-1), st.ac.reshape(-1)
+    first = (t[ft] < t[fo]) | ((t[ft] == t[fo]) & (ac[ft] < ac[fo]))
+    return first.astype(np.float64)

@@ -57,13 +57,16 @@ rho_input / rho_range / rho_values (rho-conditioned policies: each env's rho is 
 ownship feature; with a range (a list) each env draws its rho, uniformly from it, at every
 episode start, and the reward uses it; ``infos["episodes"]`` records it), obs_features
 (``base`` | ``rich``: heading, remaining route, distance to the next hub; per intruder bearing,
-closure rate, time to closest approach, crossing routes), separation_term
+closure rate, time to closest approach, crossing routes | ``rich-priority``: ``rich`` plus the
+intruder's right of way, who took off first), separation_term
 (``count`` | ``risk``: straight-line predicted closest approach within 60 s below d_LOS |
 ``route-risk``: the same predicted along the routes).
 Presets: ``ENV_PRESETS["default"]``, ``ENV_PRESETS["paper"]`` (K = 50, paper intruder filter,
 paper reward, paper timing: exactly the reference, never changed by the options beyond it),
 ``"rich"`` (rich observations), ``"risk"`` (risk separation term), ``"rich-risk"`` (both),
-``"rich-route-risk"`` (rich observations, route-risk term).
+``"rich-route-risk"`` (rich observations, route-risk term), ``"rich-risk-priority"`` and
+``"rich-route-risk-priority"`` (``rich-risk`` and ``rich-route-risk`` with the right-of-way
+intruder feature).
 
 **Determinism.** The scenario is deterministic; given the same actions the env produces the
 same outputs bit for bit. ``reset(seed)`` only numbers episodes (policies own their randomness).
