@@ -101,6 +101,8 @@ def test_simulate_bad_arguments(cli):
     assert p.returncode == 2 and "argument --episodes: expected an integer in [1, " in p.stderr
     p = cli("simulate", "--scenario", "nowhere", ok=False)
     assert p.returncode == 2 and "no such built-in scenario" in p.stderr
+    p = cli("simulate", "--departure-jitter", "-5", ok=False)
+    assert p.returncode == 2 and "argument --departure-jitter: expected a finite number" in p.stderr
 
 
 @pytest.mark.slow

@@ -31,6 +31,7 @@ def test_episodes_config_keeps_each_commands_defaults(command):
         DEFAULTS[command]["num_envs"],
     )
     assert cfg.out is None and cfg.dcb_env == {} and cfg.backend == "builtin"
+    assert cfg.departure_jitter_s is None and cfg.env_changes == {}  # the policy's env decides
 
 
 def test_episodes_config_reads_every_option():
@@ -38,6 +39,7 @@ def test_episodes_config_reads_every_option():
         "simulate", "--episodes", "3", "--seed", "7", "--num-envs", "2", "--rho", "0.2",
         "--timing", "paper", "--greedy", "--threads", "2", "--dcb", "5", "--dcb-node",
         "vertiports=8", "--dcb-replan", "60", "--out", "x", "--sim-backend", "builtin",
+        "--departure-jitter", "45",
     )  # fmt: skip
     cfg = EpisodesConfig.from_args(ns, "simulate")
     assert cfg.policy == DEFAULTS["simulate"]["policy"]
@@ -48,6 +50,7 @@ def test_episodes_config_reads_every_option():
         "dcb_nodes": (("vertiports", 8.0),),
         "dcb_replan_s": 60.0,
     }
+    assert cfg.env_changes == {**cfg.dcb_env, "departure_jitter_s": 45.0}
     with pytest.raises(ConfigError):
         dataclasses.replace(cfg, command="train")
 

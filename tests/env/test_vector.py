@@ -12,6 +12,7 @@ from quietsky import noise
 from quietsky.compose import resolve_policy, run_episodes
 from quietsky.env import ENV_ID, ENV_PRESETS, EnvConfig, VectorEnv, make
 from quietsky.env.observation import build_observation
+from quietsky.errors import ConfigError
 from quietsky.network import build_network
 from quietsky.scenario import ScenarioError, parse_scenario
 from quietsky.units import FT_TO_M
@@ -341,8 +342,9 @@ def test_unknown_scenario_id_and_keyword():
 def test_presets_load():
     assert set(ENV_PRESETS) == {
         "default", "paper", "rich", "risk", "rich-risk", "rich-route-risk",
-        "rich-risk-priority", "rich-route-risk-priority",
+        "rich-risk-priority", "rich-route-risk-priority", "rich-risk-jitter",
     }  # fmt: skip
+    assert ENV_PRESETS["rich-risk-jitter"].departure_jitter_s == 60.0
     paper = make(num_envs=1, preset="paper")
     assert paper.config.num_intruders == 50 and paper.sim.config.substeps == 1
     obs, _ = paper.reset()
@@ -433,3 +435,43 @@ def test_options_beyond_the_paper_keep_the_paper_preset():
     env = make(ENV_ID, preset="rich-risk", num_envs=1)
     obs, _ = env.reset(seed=0)
     assert obs.own.shape[-1] == 9 and obs.intr.shape[-1] == 8
+
+
+def test_departure_jitter_draws_one_schedule_per_episode(sa_net):
+    cfg = EnvConfig(departure_jitter_s=60.0)
+    two = VectorEnv(cfg, 2, network=sa_net)
+    two.reset(seed=3)
+    st, base = two.sim.state, two.sim.dep_time_s
+    assert not np.array_equal(st.dep_time_s[0], st.dep_time_s[1])
+    for e in range(2):
+        moved = st.dep_time_s[e] - base
+        assert np.all(np.abs(moved) <= 60.0 + 1e-9) and np.any(np.abs(moved) > 30.0)
+    one = VectorEnv(cfg, 1, network=sa_net)
+    one.reset(seed=3)  # episode 0 of seed 3: the same schedule however many envs run
+    assert np.array_equal(one.sim.state.dep_time_s[0], st.dep_time_s[0])
+    two.reset(episode_seeds=[7, 7])  # an episode's own seed decides
+    assert np.array_equal(st.dep_time_s[0], st.dep_time_s[1])
+    plain = VectorEnv(EnvConfig(), 1, network=sa_net)
+    plain.reset(seed=3)
+    assert np.array_equal(plain.sim.state.dep_time_s[0], base)  # no jitter: the scenario's
+
+
+def test_departure_jitter_episodes_do_not_depend_on_num_envs(sa_net):
+    cfg = EnvConfig(departure_jitter_s=60.0)
+    p = resolve_policy("always-climb", sa_net)
+    a = run_episodes(sa_net, p, 3, seed=5, num_envs=1, env_config=cfg)
+    b = run_episodes(sa_net, p, 3, seed=5, num_envs=2, env_config=cfg)
+    for ra, rb in zip(a, b):
+        assert ra.scalars == rb.scalars
+    assert a[0].scalars != a[1].scalars  # episodes differ (always-climb's would not)
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("inf"), float("nan"), True, "60"])
+def test_departure_jitter_must_be_a_finite_number(bad):
+    with pytest.raises(ConfigError, match="departure_jitter_s must be a number >= 0"):
+        EnvConfig(departure_jitter_s=bad)
+
+
+def test_departure_jitter_needs_dcb_off():
+    with pytest.raises(ConfigError, match="departure_jitter_s needs DCB off"):
+        EnvConfig(departure_jitter_s=30.0, dcb_headway_s=60.0)

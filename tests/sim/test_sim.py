@@ -266,3 +266,37 @@ def test_south_austin_episode_shape(sa_net):
     assert s["paper_zones_with_values"] == 37  # the 31 used links + DT, HP, PP, SA, SV, WL
     assert s["clean_zones_with_events"] == 41  # + the 8 origin zones, climbing aircraft count
     assert s["paper_los_events"] % 2 == 0  # per-aircraft runs: symmetric encounters count twice
+
+
+def test_departure_offsets_move_and_reorder_the_schedule(sa_net):
+    climb = np.full((2, sa_net.num_aircraft), 2, dtype=int)
+    plain = Simulator(sa_net, 2)
+    moved = Simulator(sa_net, 2)
+    moved.reset(None, np.zeros((2, sa_net.num_aircraft)))  # zero offsets: the same episode
+    while not plain.state.finished.all():
+        plain.step(climb)
+        moved.step(climb)
+    assert np.array_equal(plain.metrics.los_events, moved.metrics.los_events)
+    assert np.array_equal(plain.metrics.flight_time_s, moved.metrics.flight_time_s)
+
+    offsets = np.zeros((2, sa_net.num_aircraft))
+    offsets[1] = np.linspace(-90.0, 90.0, sa_net.num_aircraft)[::-1]
+    sim = Simulator(sa_net, 2)
+    sim.reset(np.array([False, True]), offsets)
+    st = sim.state
+    assert np.array_equal(st.dep_time_s[0], sim.dep_time_s)  # env 0 was not reset
+    want = np.maximum(sim.dep_time_s + offsets[1], 0.0)
+    assert np.array_equal(st.dep_time_s[1], want)
+    assert np.all(np.diff(st.dep_sorted_s[1]) >= 0)
+    assert np.array_equal(st.dep_time_s[1][st.dep_order[1]], st.dep_sorted_s[1])
+    spawned = np.full(sa_net.num_aircraft, np.nan)
+    while not st.finished.all():
+        sim.step(climb)
+        used = st.used[1]
+        spawned[st.ac[1, used]] = np.where(
+            np.isnan(spawned[st.ac[1, used]]), st.t_spawn_s[1, used], spawned[st.ac[1, used]]
+        )
+    # each aircraft is created at the first decision time at or after its moved departure
+    assert np.all(spawned >= want - 1e-9) and np.all(spawned < want + 4.0 + 1e-9)
+    with pytest.raises(ValueError, match="departure_offsets_s must have shape"):
+        sim.reset(None, np.zeros((1, sa_net.num_aircraft)))

@@ -48,6 +48,17 @@ def _policy_run_args(p, episodes: int, num_envs: int) -> None:
         "--greedy", action="store_true", help="learned policies: most likely valid command"
     )
     dcb_options(p)
+    add_fields(
+        p,
+        EnvConfig,
+        {"departure_jitter_s": "--departure-jitter"},
+        departure_jitter_s=dict(
+            type=A.float_in(0.0, 3600.0, lo_open=False),
+            default=None,
+            metavar="S",
+            default_text="the checkpoint's; 0 for baselines",
+        ),
+    )
     p.add_argument("--device", default="cpu", help="learned policies: torch device")
     A.add_threads(p)
     p.add_argument(

@@ -41,7 +41,7 @@ def run_policy(cfg: EpisodesConfig) -> int:
         cfg.device,
         cfg.threads,
         cfg.timing,
-        cfg.dcb_env,
+        cfg.env_changes,
     )
     env_config = run.env_config
     check_horizon(run.net, env_config)  # fail before any progress output

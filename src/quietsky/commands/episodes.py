@@ -60,6 +60,9 @@ class EpisodesConfig:
     """per-node DCB headways: (name, s) pairs"""
     dcb_replan_s: float | None = None
     """rolling DCB re-plan interval (s); None or 0: the static plan"""
+    departure_jitter_s: float | None = None
+    """every departure of an episode moved by a uniform draw in [-J, J] s from the episode's
+    seed; None: the policy's env decides (0: the scenario's schedule)"""
     out: Path | None = None
     """directory for episodes.csv, zones.csv, summary.json and manifest.json; None: nothing
     written"""
@@ -76,6 +79,12 @@ class EpisodesConfig:
     def dcb_env(self) -> dict:
         """The EnvConfig DCB fields this run sets; empty when it sets none."""
         return dcb_overrides(self.dcb_headway_s, self.dcb_nodes, self.dcb_replan_s)
+
+    @property
+    def env_changes(self) -> dict:
+        """The EnvConfig fields this run sets on the policy's env (DCB, departure jitter)."""
+        jitter = self.departure_jitter_s
+        return {**self.dcb_env, **({} if jitter is None else {"departure_jitter_s": jitter})}
 
     @classmethod
     def from_args(cls, ns, command: str) -> EpisodesConfig:
@@ -97,6 +106,7 @@ class EpisodesConfig:
             dcb_headway_s=ns.dcb,
             dcb_nodes=tuple(ns.dcb_node or ()),
             dcb_replan_s=ns.dcb_replan,
+            departure_jitter_s=ns.departure_jitter,
             out=Path(ns.out) if ns.out else None,
             quiet=ns.quiet,
         )

@@ -48,7 +48,7 @@ class RunConfig:
     """PPO preset: fast or paper"""
     env_preset: str = "default"
     """env preset: default (corrected MDP), paper (the reference's), rich, risk, rich-risk,
-    rich-route-risk, rich-risk-priority, rich-route-risk-priority"""
+    rich-route-risk, rich-risk-priority, rich-route-risk-priority, rich-risk-jitter"""
     seed: int = 0
     """random seed: one seed gives one result"""
     snapshot_every: int | None = None

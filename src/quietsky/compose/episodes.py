@@ -96,9 +96,9 @@ def _run(env, net, policy, episodes, seed, on_episode, todo, on_step) -> list[Ep
     E = env.num_envs
     if hasattr(policy, "bind"):  # planners that read the world state (quietsky.planning)
         policy.bind(env)
-    obs, _ = env.reset()
     seeds = episode_seeds(seed, episodes)
     running = np.array(todo[:E])  # episode index per env, -1 when idle
+    obs, _ = env.reset(episode_seeds=[seeds[k] for k in running])  # (a jittered schedule's)
     policy.reset(np.ones(E, dtype=bool), [seeds[k] for k in running])
     totals = np.zeros((E, 4))  # reward, noise, separation and energy terms, summed over agents
     counts = np.zeros(E)
@@ -151,7 +151,7 @@ def _run(env, net, policy, episodes, seed, on_episode, todo, on_step) -> list[Ep
             else:
                 running[e] = -1
         if restart.any():
-            obs = env.reset_envs(restart)
+            obs = env.reset_envs(restart, [seeds[k] for k in running[restart]])
             policy.reset(restart, new_seeds)
     return [done[k] for k in todo]
 

@@ -76,7 +76,7 @@ def resolve_run(
         changes["scenario"] = scenario
     if timing:
         changes["timing"] = timing
-    if dcb:  # EnvConfig's DCB fields
+    if dcb:  # EnvConfig fields: DCB, departure jitter
         changes.update(dcb)
     if rho is not None:
         changes["rho"] = rho

@@ -4,6 +4,7 @@ check."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 from typing import ClassVar
 
@@ -108,6 +109,10 @@ class EnvConfig:
     dcb_replan_s: float = 0.0
     """rolling DCB: every this many seconds, re-plan the flights not yet created around where
     the traffic is; 0: the static plan only"""
+    departure_jitter_s: float = 0.0
+    """each episode's schedule perturbed: every departure moved by a uniform draw in [-J, +J]
+    seconds, drawn from the episode's seed (never before the first departure time; the
+    ground-hold rule spaces what comes too close); 0: the scenario's schedule every episode"""
 
     def __post_init__(self) -> None:
         rho = self.rho
@@ -171,6 +176,15 @@ class EnvConfig:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ConfigError(f"{name} must be a number, got {v!r}")
         object.__setattr__(self, "dcb_nodes", check_dcb_nodes(self.dcb_nodes))
+        j = self.departure_jitter_s
+        finite = isinstance(j, (int, float)) and not isinstance(j, bool) and math.isfinite(j)
+        if not (finite and j >= 0.0):
+            raise ConfigError(f"departure_jitter_s must be a number >= 0, got {j!r}")
+        if j and (self.dcb_headway_s or self.dcb_nodes or self.dcb_replan_s):
+            raise ConfigError(
+                "departure_jitter_s needs DCB off (the DCB plan is made for the scenario's "
+                "schedule)"
+            )
         self.sim  # validates the DCB fields (SimConfig)  # noqa: B018
 
     @property
@@ -210,6 +224,8 @@ class EnvConfig:
         return replace(self, **changes)
 
 
+JITTER_PRESET_S = 60.0  # departure jitter of the *-jitter presets, s
+
 ENV_PRESETS = {
     "default": EnvConfig(),
     "paper": EnvConfig(num_intruders=50, intruder_mode="paper", reward="paper", timing="paper"),
@@ -220,6 +236,9 @@ ENV_PRESETS = {
     "rich-risk-priority": EnvConfig(obs_features="rich-priority", separation_term="risk"),
     "rich-route-risk-priority": EnvConfig(
         obs_features="rich-priority", separation_term="route-risk"
+    ),
+    "rich-risk-jitter": EnvConfig(
+        obs_features="rich", separation_term="risk", departure_jitter_s=JITTER_PRESET_S
     ),
 }
 

@@ -60,13 +60,14 @@ episode start, and the reward uses it; ``infos["episodes"]`` records it), obs_fe
 closure rate, time to closest approach, crossing routes | ``rich-priority``: ``rich`` plus the
 intruder's right of way, who took off first), separation_term
 (``count`` | ``risk``: straight-line predicted closest approach within 60 s below d_LOS |
-``route-risk``: the same predicted along the routes).
+``route-risk``: the same predicted along the routes), departure_jitter_s (each episode's
+departures moved by a uniform draw in [-J, J] s from its seed; 0: the scenario's schedule).
 Presets: ``ENV_PRESETS["default"]``, ``ENV_PRESETS["paper"]`` (K = 50, paper intruder filter,
 paper reward, paper timing: exactly the reference, never changed by the options beyond it),
 ``"rich"`` (rich observations), ``"risk"`` (risk separation term), ``"rich-risk"`` (both),
 ``"rich-route-risk"`` (rich observations, route-risk term), ``"rich-risk-priority"`` and
 ``"rich-route-risk-priority"`` (``rich-risk`` and ``rich-route-risk`` with the right-of-way
-intruder feature).
+intruder feature), ``"rich-risk-jitter"`` (``rich-risk`` on schedules jittered by 60 s).
 
 **Determinism.** The scenario is deterministic; given the same actions the env produces the
 same outputs bit for bit. ``reset(seed)`` only numbers episodes (policies own their randomness).
@@ -80,6 +81,7 @@ release (aircraft on the route polyline with instant heading changes); retired.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import fields
 from typing import Any, cast
 
@@ -107,6 +109,8 @@ from quietsky.registry import ALIASES, ENV_ID, REGISTRY
 from quietsky.sim.backends import MotionModel, motion_model
 from quietsky.sim.core import Simulator
 from quietsky.sim.state import LATER_STATE_FIELDS
+
+JITTER_STREAM = 1  # appended to a jitter's seed: its draws are not those of rho or a policy
 
 
 class VectorEnv:
@@ -165,13 +169,18 @@ class VectorEnv:
         self.obs: Observation | None = None
 
     # -- API ------------------------------------------------------------------------------------
-    def reset(self, seed: int | None = None) -> tuple[Observation, dict]:
-        """Start every env afresh; episodes are numbered from 0 (``seed`` is only recorded)."""
+    def reset(
+        self, seed: int | None = None, episode_seeds: Sequence[int] | None = None
+    ) -> tuple[Observation, dict]:
+        """Start every env afresh; episodes are numbered from 0 (``seed`` is recorded; it and
+        the episode numbers seed the per-episode draws: rho, the schedule's jitter).
+        ``episode_seeds`` [E]: the jitter's seed of each env's episode instead."""
         self.seed = seed
-        self.sim.reset()
+        everyone = np.ones(self.num_envs, dtype=bool)
         self.episode = np.arange(self.num_envs)
         self._next_episode = self.num_envs
-        self._draw_rho(np.ones(self.num_envs, dtype=bool))
+        self.sim.reset(None, self._departure_offsets(everyone, episode_seeds))
+        self._draw_rho(everyone)
         self.obs = self._observe()
         return self.obs, {"episode_index": self.episode.copy()}
 
@@ -233,20 +242,23 @@ class VectorEnv:
             if self.autoreset:
                 mask = np.zeros(self.num_envs, dtype=bool)
                 mask[ended] = True
-                sim.reset(mask)
+                sim.reset(mask, self._departure_offsets(mask))
                 self._draw_rho(mask)
                 obs = self._observe()
         infos["episode_index"] = self.episode.copy()
         self.obs = obs
         return obs, terms.total, terminated, truncated, infos
 
-    def reset_envs(self, envs: np.ndarray) -> Observation:
-        """Start new episodes in the envs of the boolean mask ``envs`` (for ``autoreset=False``)."""
+    def reset_envs(
+        self, envs: np.ndarray, episode_seeds: Sequence[int] | None = None
+    ) -> Observation:
+        """Start new episodes in the envs of the boolean mask ``envs`` (for ``autoreset=False``;
+        ``episode_seeds``: the jitter's seed of each, in the mask's order)."""
         envs = np.asarray(envs, dtype=bool)
         for e in np.flatnonzero(envs):
             self.episode[e] = self._next_episode
             self._next_episode += 1
-        self.sim.reset(envs)
+        self.sim.reset(envs, self._departure_offsets(envs, episode_seeds))
         self._draw_rho(envs)
         self.obs = self._observe()
         return self.obs
@@ -331,6 +343,30 @@ class VectorEnv:
             self.rho[e] = (
                 rr[0] + (rr[1] - rr[0]) * u if rr is not None else vals[int(u * len(vals))]
             )
+
+    def _departure_offsets(
+        self, envs: np.ndarray, episode_seeds: Sequence[int] | None = None
+    ) -> np.ndarray | None:
+        """With ``departure_jitter_s`` J, [E, N] offsets uniform on [-J, J] for the envs of the
+        mask (other rows 0), each env's drawn from its episode seed (default: from the reset
+        seed and the episode number, like rho): the same episode gets the same schedule however
+        many envs run. None without jitter."""
+        j = self.config.departure_jitter_s
+        if not j:
+            return None
+        idx = np.flatnonzero(envs)
+        if episode_seeds is not None and len(episode_seeds) != idx.size:
+            raise ValueError(f"episode_seeds: {len(episode_seeds)} seeds for {idx.size} envs")
+        offsets = np.zeros((self.num_envs, self.net.num_aircraft))
+        for k, e in enumerate(idx):
+            key = (
+                [int(episode_seeds[k])]
+                if episode_seeds is not None
+                else [self.seed or 0, int(self.episode[e])]
+            )
+            rng = np.random.default_rng(key + [JITTER_STREAM])
+            offsets[e] = rng.uniform(-j, j, self.net.num_aircraft)
+        return offsets
 
     def _observe(self, pairs=None) -> Observation:
         rho = self.rho if self.config.rho_input else None

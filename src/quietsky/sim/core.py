@@ -141,19 +141,41 @@ class Simulator:
         self.reset()
 
     # -- episode control ---------------------------------------------------------------------
-    def reset(self, envs: np.ndarray | None = None) -> None:
-        """Start new episodes in the envs of the boolean mask ``envs`` (default: all)."""
+    def reset(
+        self, envs: np.ndarray | None = None, departure_offsets_s: np.ndarray | None = None
+    ) -> None:
+        """Start new episodes in the envs of the boolean mask ``envs`` (default: all).
+
+        ``departure_offsets_s`` [E, N]: seconds added to each scheduled departure of the reset
+        envs' rows (a perturbed schedule; never before ``first_departure_s``); without DCB."""
         envs = np.ones(self.num_envs, dtype=bool) if envs is None else np.asarray(envs, dtype=bool)
         self.motion.on_reset(self, envs)
         reset_envs(self.state, envs)
         st = self.state
         st.dep_time_s[envs], st.dcb_delay_s[envs] = self.dep_time_s, self.dcb_delay_s
         st.dep_order[envs], st.dep_sorted_s[envs] = self.dep_order, self.dep_sorted_s
+        if departure_offsets_s is not None:
+            self._offset_schedules(envs, np.asarray(departure_offsets_s, dtype=np.float64))
         st.next_replan_s[envs] = self.config.dcb_replan_s or np.inf
         self._window = None
         M.reset_metrics(self.metrics, envs)
         self._traffic(envs)
         self._update_neighbours(None)
+
+    def _offset_schedules(self, envs: np.ndarray, offsets_s: np.ndarray) -> None:
+        """Each reset env's schedule moved by its row of ``offsets_s`` [E, N], re-sorted."""
+        if self.config.dcb:
+            raise ValueError("departure offsets need DCB off (its plan is for the schedule)")
+        if offsets_s.shape != (self.num_envs, self.net.num_aircraft):
+            raise ValueError(
+                f"departure_offsets_s must have shape (num_envs, num_aircraft) = "
+                f"{(self.num_envs, self.net.num_aircraft)}, got {offsets_s.shape}"
+            )
+        st, idx = self.state, np.flatnonzero(envs)
+        dep = np.maximum(self.dep_time_s + offsets_s[idx], self.config.first_departure_s)
+        order = np.argsort(dep, axis=1, kind="stable")
+        st.dep_time_s[idx], st.dep_order[idx] = dep, order
+        st.dep_sorted_s[idx] = np.take_along_axis(dep, order, axis=1)
 
     @property
     def compiled(self) -> bool:

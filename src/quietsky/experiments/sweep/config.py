@@ -88,8 +88,8 @@ class SweepConfig:
     preset: str = "fast"
     """PPO preset: fast or paper"""
     env_preset: str = "default"
-    """env preset: default, paper, rich, risk, rich-risk, rich-route-risk, rich-risk-priority or
-    rich-route-risk-priority"""
+    """env preset: default, paper, rich, risk, rich-risk, rich-route-risk, rich-risk-priority,
+    rich-route-risk-priority or rich-risk-jitter"""
     scenario: str = "south-austin"
     """built-in name (south-austin, lakeside) or path to a scenario .toml"""
     train_updates: int = 250
