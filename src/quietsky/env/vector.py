@@ -70,7 +70,9 @@ paper reward, paper timing: exactly the reference, never changed by the options 
 intruder feature), ``"rich-risk-jitter"`` (``rich-risk`` on schedules jittered by 60 s).
 
 **Determinism.** The scenario is deterministic; given the same actions the env produces the
-same outputs bit for bit. ``reset(seed)`` only numbers episodes (policies own their randomness).
+same outputs bit for bit. ``reset(seed)`` numbers episodes; with a rho range (list) or a
+departure jitter, the seed and the episode number seed each episode's draw (policies own their
+randomness).
 
 **Version history.** v1 (quietsky 0.2): the aircraft fly bank-limited turns through fly-by
 waypoints (spec 2.6) in both timings, and the paper timing flies the reference's take-off
