@@ -305,3 +305,29 @@ def test_re_recording_the_shipped_evaluations(scenario, tmp_path):
     (dest / "index.json").write_text(json.dumps(index))
     with pytest.raises(ConfigError, match="is not the shipped rho0.5.pt"):
         export_pretrained(tmp_path / "sweep", dest=dest)
+
+
+def test_pretrained_sweep_flies_the_presets_jittered_episodes(tmp_path):
+    """A ``--pretrained`` sweep evaluates the shipped policies on the episodes its baselines fly:
+    with a jitter preset, the checkpoint's env gets the preset's departure jitter."""
+    import csv
+
+    from quietsky.compose import resolve_policy, run_episodes
+    from quietsky.env.vector import ENV_PRESETS
+    from quietsky.network import load_network
+
+    cfg = SweepConfig(
+        rhos=(0.0,), seeds=1, eval_episodes=2, source="pretrained", eval_modes=("greedy",),
+        baselines=("layer-by-route",), env_preset="rich-risk-jitter",
+    )  # fmt: skip
+    run_sweep(cfg, tmp_path / "sweep", backend="local", workers=1)
+    got = list(csv.DictReader((tmp_path / "sweep" / "results.csv").open()))
+    learned = [r for r in got if r["policy"] == "learned-greedy"]
+    rule = [r for r in got if r["policy"] == "layer-by-route"]
+    assert len(learned) == 2 and learned[0]["clean_los_events"] != learned[1]["clean_los_events"]
+    net = load_network("south-austin")
+    env = ENV_PRESETS["rich-risk-jitter"]
+    want = run_episodes(net, resolve_policy("layer-by-route", net), 2, cfg.eval_seed, 2, env)
+    assert [float(r["clean_los_events"]) for r in rule] == [
+        w.scalars["clean_los_events"] for w in want
+    ]

@@ -233,7 +233,8 @@ def _evaluate_cell(
     cell: Cell, cfg: SweepConfig, run_dir: Path, net, n_envs: int, env_cfg, threads: int
 ) -> None:
     """Evaluate ``run_dir/best.pt`` in every mode (default env: the checkpoint's, on the sweep's
-    scenario: the policy sees only local observations, so it flies any network), with ``auto``
+    scenario, with its preset's departure jitter, so on the baselines' episodes: the policy sees
+    only local observations, so it flies any network), with ``auto``
     inference threads capped at the cell's share of the cores. An evaluation already on disk is
     kept only if it names this checkpoint's SHA-256."""
     from quietsky.agent.policy import load_policy
@@ -247,7 +248,15 @@ def _evaluate_cell(
         if target.exists() and recorded_sha(target) == sha:
             continue
         policy, ckpt_cfg = load_policy(best, greedy=(mode == "greedy"), max_threads=threads)
-        env = env_cfg or ckpt_cfg.env.with_(scenario=cfg.scenario, **cfg.dcb_env())
+        if env_cfg is None:  # the checkpoint's env, on the sweep's scenario and episodes
+            from quietsky.env.vector import ENV_PRESETS
+
+            jitter = ENV_PRESETS[cfg.env_preset].departure_jitter_s  # as the baselines fly
+            env = ckpt_cfg.env.with_(
+                scenario=cfg.scenario, departure_jitter_s=jitter, **cfg.dcb_env()
+            )
+        else:
+            env = env_cfg
         if conditioned:  # one rho at a time, on the same episodes as the per-rho policies
             env = env.at_rho(rho)
         recs = run_episodes(net, policy, cfg.eval_episodes, cfg.eval_seed, n_envs, env)
