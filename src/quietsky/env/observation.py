@@ -206,7 +206,8 @@ def build_observation(
     hi = sim.window()  # slots beyond hold no aircraft in any env
 
     own_names, intr_names = FEATURE_SETS[cfg.features]
-    rich = cfg.features != "base"  # "rich" and "rich-priority" share the rich features
+    rich = len(own_names) > len(OWN_FEATURES)  # the set holds the rich features
+    priority = "right_of_way" in intr_names
     own = np.zeros((E, A, len(own_names) + int(cfg.rho_input)), dtype=np.float32)
     w = present[:, :hi]
     a_lo, a_hi = _network_ambient_scale(net)
@@ -278,9 +279,12 @@ def build_observation(
             )
             mask.reshape(-1)[row] = True
         if rich:
-            flat[row, 3:8] = rich_intruder_features(sim, fo, ft, d)
-        if cfg.features == "rich-priority":
-            flat[row, 8] = right_of_way(sim, fo, ft)
+            n0 = len(INTRUDER_FEATURES)
+            flat[row, n0 : n0 + len(RICH_INTRUDER_FEATURES)] = rich_intruder_features(
+                sim, fo, ft, d
+            )
+        if priority:
+            flat[row, intr_names.index("right_of_way")] = right_of_way(sim, fo, ft)
 
     layers = sc.layers_ft
     spacing = min(b - a for a, b in zip(layers, layers[1:])) if len(layers) > 1 else 1.0

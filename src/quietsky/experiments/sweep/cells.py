@@ -239,19 +239,18 @@ def _evaluate_cell(
     kept only if it names this checkpoint's SHA-256."""
     from quietsky.agent.policy import load_policy
     from quietsky.compose import run_episodes
+    from quietsky.env.vector import ENV_PRESETS
 
     best = run_dir / "best.pt"
     sha = file_sha256(best)
     conditioned = cell.kind == "conditioned"
+    jitter = ENV_PRESETS[cfg.env_preset].departure_jitter_s  # the baselines' episodes
     for mode, rho, name in cell.evaluations(cfg):
         target = run_dir / name
         if target.exists() and recorded_sha(target) == sha:
             continue
         policy, ckpt_cfg = load_policy(best, greedy=(mode == "greedy"), max_threads=threads)
         if env_cfg is None:  # the checkpoint's env, on the sweep's scenario and episodes
-            from quietsky.env.vector import ENV_PRESETS
-
-            jitter = ENV_PRESETS[cfg.env_preset].departure_jitter_s  # as the baselines fly
             env = ckpt_cfg.env.with_(
                 scenario=cfg.scenario, departure_jitter_s=jitter, **cfg.dcb_env()
             )
