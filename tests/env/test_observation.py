@@ -171,6 +171,27 @@ def test_right_of_way_follows_take_off_order_on_south_austin():
     assert 0 < col.sum() < col.size  # some rows have it, some not
 
 
+def test_plan_features_show_the_layer_by_route_plan(busy):
+    from quietsky.policies import make_baseline
+
+    rich = build_observation(busy, ObservationConfig(num_intruders=8, features="rich"))
+    obs = build_observation(busy, ObservationConfig(num_intruders=8, features="rich-plan"))
+    assert obs.own.shape[-1] == 11 and np.array_equal(obs.own[..., :9], rich.own)
+    assert np.array_equal(obs.intr, rich.intr)
+    net, st = busy.net, busy.state
+    plan = make_baseline("layer-by-route", net).route_layer[st.route]
+    top_ft = net.scenario.layers_ft[-1]
+    act = obs.active
+    want_alt = (net.layers_m[plan] * M_TO_FT / top_ft)[act]
+    assert np.allclose(obs.own[..., 9][act], want_alt, atol=1e-6)
+    want_off = ((plan - st.layer) / (net.num_layers - 1) + 1.0) / 2.0
+    assert np.allclose(obs.own[..., 10][act], want_off[act], atol=1e-6)
+    on_plan = act & (plan == st.layer)
+    assert on_plan.any() and (act & ~on_plan).any()  # random commands: some on, some off it
+    assert np.all(obs.own[..., 10][on_plan] == 0.5)
+    assert not obs.own[~busy.state.done_now & ~act].any()
+
+
 def test_unknown_feature_set():
     from quietsky.errors import ConfigError
 

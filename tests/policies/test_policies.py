@@ -4,7 +4,6 @@ import pytest
 from quietsky.compose import resolve_policy, run_episodes
 from quietsky.env.observation import build_observation
 from quietsky.policies import BASELINES
-from quietsky.policies.baselines import assign_route_layers, route_conflicts
 from quietsky.sim.core import Simulator
 
 
@@ -36,24 +35,6 @@ def test_random_respects_mask_and_seed(sa_net, obs):
     assert np.array_equal(p.act(obs), a1)
     p.reset(np.ones(2, dtype=bool), [9, 10])
     assert not np.array_equal(p.act(obs), a1)
-
-
-def test_layer_assignment_rule():
-    # a triangle plus a pendant: degrees 2, 2, 3, 1
-    c = np.zeros((4, 4), dtype=bool)
-    for i, j in [(0, 1), (1, 2), (0, 2), (2, 3)]:
-        c[i, j] = c[j, i] = True
-    assert assign_route_layers(c, 3).tolist() == [1, 0, 2, 1]
-    # more conflicts than layers: the least-used layer, higher on ties
-    full = ~np.eye(4, dtype=bool)
-    assert assign_route_layers(full, 2).tolist() == [1, 0, 1, 0]
-
-
-def test_route_conflicts_symmetric(sa_net):
-    c = route_conflicts(sa_net, 300.0)
-    assert np.array_equal(c, c.T) and not c.diagonal().any()
-    r = sa_net.scenario.route_index
-    assert c[r["AABC"], r["AAPP"]]  # share their first two links
 
 
 def test_layer_by_route_flies_assigned_layers(sa_net):

@@ -38,6 +38,9 @@ converging aircraft from a diverging one and a head-on corridor from a same-dire
 ``rich-priority`` is ``rich`` plus, per intruder, ``right_of_way``: 1 when the intruder took off
 before the ownship (the same second: the lower schedule index), so of any pair exactly one sees
 a 1 and a shared policy can learn which of two mirror-image aircraft gives way.
+``rich-plan`` is ``rich`` plus, to the ownship, the network's static route-layer plan (the
+assignment ``layer-by-route`` flies): the planned layer's altitude over the top layer's and the
+planned layer's offset from the target layer, ``((planned - target) / (L - 1) + 1) / 2``.
 
 Intruder selection (``intruder_mode``):
 
@@ -64,9 +67,11 @@ import numpy as np
 
 from quietsky.env.pairs import PairTable, pair_table, paper_intruder_filter
 from quietsky.env.rich import (
+    PLAN_OWN_FEATURES,
     PRIORITY_INTRUDER_FEATURES,
     RICH_INTRUDER_FEATURES,
     RICH_OWN_FEATURES,
+    plan_own_features,
     rich_intruder_features,
     rich_own_features,
     right_of_way,
@@ -99,6 +104,10 @@ FEATURE_SETS = {
     "rich-priority": (
         OWN_FEATURES + RICH_OWN_FEATURES,
         INTRUDER_FEATURES + PRIORITY_INTRUDER_FEATURES,
+    ),
+    "rich-plan": (
+        OWN_FEATURES + RICH_OWN_FEATURES + PLAN_OWN_FEATURES,
+        INTRUDER_FEATURES + RICH_INTRUDER_FEATURES,
     ),
 }
 
@@ -208,6 +217,7 @@ def build_observation(
     own_names, intr_names = FEATURE_SETS[cfg.features]
     rich = len(own_names) > len(OWN_FEATURES)  # the set holds the rich features
     priority = "right_of_way" in intr_names
+    planned = PLAN_OWN_FEATURES[0] in own_names
     own = np.zeros((E, A, len(own_names) + int(cfg.rho_input)), dtype=np.float32)
     w = present[:, :hi]
     a_lo, a_hi = _network_ambient_scale(net)
@@ -236,6 +246,8 @@ def build_observation(
         )
     if rich:
         rich_own_features(sim, own, w, hi)
+    if planned:
+        plan_own_features(sim, own, w, hi, own_names.index(PLAN_OWN_FEATURES[0]))
     if cfg.rho_input:
         if rho is None:
             raise ValueError("rho_input needs each env's rho (rho=[E])")

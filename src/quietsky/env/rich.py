@@ -11,13 +11,25 @@ before the ownship in a fixed order of the aircraft (took off earlier; at the sa
 lower schedule index), else 0. Two aircraft in mirror-image geometries otherwise see the same
 rows and, sharing one policy, decide alike; with it exactly one of any pair sees a 1, so the
 policy can learn which of the two gives way. The order never changes during an encounter.
+
+The ``rich-plan`` set adds two ownship features from the network's static route-layer plan
+(:func:`quietsky.network.layers.route_layer_plan`, the assignment ``layer-by-route`` flies):
+the planned layer's altitude over the top layer's (the scale of the target altitude feature)
+and the offset of the planned layer from the target layer, ``((planned - target) / (L - 1) +
+1) / 2`` (0.5: on the plan). A policy may follow the plan, which keeps crossing routes apart, or
+leave it where that is quieter or clears a conflict; the plan is computed from the network
+alone, for any network.
 """
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
+from quietsky.network.layers import route_layer_plan
 from quietsky.sim.separation import remaining_paths_intersect
+from quietsky.units import M_TO_FT
 
 RICH_OWN_FEATURES = ("heading_sin", "heading_cos", "route_remaining", "waypoint_distance")
 RICH_INTRUDER_FEATURES = (
@@ -28,6 +40,7 @@ RICH_INTRUDER_FEATURES = (
     "paths_cross",
 )
 PRIORITY_INTRUDER_FEATURES = RICH_INTRUDER_FEATURES + ("right_of_way",)
+PLAN_OWN_FEATURES = ("planned_altitude", "plan_offset")
 TCPA_HORIZON_S = 120.0  # time to closest approach is scaled by this (1: diverging or later)
 WAYPOINT_SCALE = 4.0  # distance to the active waypoint in units of the communication range
 
@@ -100,3 +113,24 @@ def right_of_way(sim, fo, ft) -> np.ndarray:
     t, ac = st.t_takeoff_s.reshape(-1), st.ac.reshape(-1)
     first = (t[ft] < t[fo]) | ((t[ft] == t[fo]) & (ac[ft] < ac[fo]))
     return first.astype(np.float64)
+
+
+@functools.lru_cache(maxsize=16)
+def _network_plan(net) -> tuple[np.ndarray, np.ndarray]:
+    """(planned layer [R], its altitude over the top layer's [R]) of a network, once per
+    network (networks hash by identity)."""
+    layer = route_layer_plan(net)
+    frac = net.layers_m[layer] * M_TO_FT / float(net.scenario.layers_ft[-1])
+    return layer, np.clip(frac, 0.0, 1.0)
+
+
+def plan_own_features(sim, own, w, hi: int, col: int) -> None:
+    """Ownship features ``col``, ``col + 1`` of the ``rich-plan`` set: the planned layer's
+    altitude over the top layer's, and the planned layer's offset from the target layer mapped
+    to [0, 1] (0.5 on the plan)."""
+    st, net = sim.state, sim.net
+    layer, frac = _network_plan(net)
+    route = st.route[:, :hi]
+    offset = (layer[route] - st.layer[:, :hi]) / max(net.num_layers - 1, 1)
+    own[:, :hi, col] = w * frac[route]
+    own[:, :hi, col + 1] = w * (offset + 1.0) / 2.0

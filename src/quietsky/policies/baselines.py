@@ -9,13 +9,11 @@
     Uniform over the commands that would take effect (the action mask), from a generator seeded
     per episode.
 ``layer-by-route``
-    Each route has a fixed layer; aircraft climb to it and stay. The assignment colours the
-    route-conflict graph: two routes conflict when their polylines come within
-    ``2 x los_distance_m`` of each other anywhere (crossings, merges, shared links, and the
-    parallel reverse corridors ~100 m apart). Routes are coloured in decreasing order of their
-    number of conflicts (ties: file order); each takes the highest layer that none of its
-    already-coloured conflicting routes uses, or, when every layer is taken, the layer used by
-    the fewest of them (ties: higher). Higher layers come first because they are quieter.
+    Each route has a fixed layer; aircraft climb to it and stay. The assignment is the
+    network's route-layer plan (:mod:`quietsky.network.layers`): the route-conflict graph
+    (polylines within ``2 x los_distance_m`` of each other anywhere: crossings, merges, shared
+    links, the parallel reverse corridors) coloured greedily into the layers, higher (quieter)
+    layers first.
 ``climb-avoid``
     A local-information heuristic: climb for quiet while the layer above is free of nearby
     aircraft, but when an aircraft within ``radius_m`` (default: the communication distance)
@@ -37,8 +35,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from quietsky.env.observation import Observation
+from quietsky.network.layers import route_layer_plan
 from quietsky.policies.base import CLIMB, DESCEND, HOLD, EpisodeRNGs
-from quietsky.segments import segment_pairs
 
 
 class _Constant:
@@ -87,54 +85,12 @@ class RandomPolicy:
         return np.argmax(hit, axis=-1)
 
 
-def route_conflicts(net, distance_m: float) -> np.ndarray:
-    """[R, R] bool: routes whose polylines come within ``distance_m`` (diagonal False).
-
-    Asked of the network's distinct segments (:mod:`quietsky.segments`): the close segment
-    pairs, then routes sharing a close pair, as a product of incidence matrices in row blocks.
-    """
-    R = net.num_routes
-    U = len(net.seg_start_xy_m)
-    u, v = segment_pairs(net.seg_start_xy_m, net.seg_end_xy_m, distance_m)
-    close = np.zeros((U, U), dtype=np.float32)
-    close[u, v] = close[v, u] = 1.0
-    rows = np.repeat(np.arange(R), (net.route_segs >= 0).sum(axis=1))
-    on = np.zeros((R, U), dtype=np.float32)  # route r flies segment u
-    on[rows, net.route_segs[net.route_segs >= 0]] = 1.0
-    near = on @ close  # [R, U]: segments close to some segment of route r
-    out = np.zeros((R, R), dtype=bool)
-    for lo in range(0, R, 1024):
-        out[lo : lo + 1024] = (near[lo : lo + 1024] @ on.T) > 0
-    np.fill_diagonal(out, False)
-    return out
-
-
-def assign_route_layers(conflict: np.ndarray, num_layers: int) -> np.ndarray:
-    """Greedy colouring of the conflict graph into layers (rule in the module docstring)."""
-    R = conflict.shape[0]
-    degree = conflict.sum(axis=1)
-    order = sorted(range(R), key=lambda r: (-degree[r], r))
-    layer = np.full(R, -1, dtype=np.int64)
-    for r in order:
-        used = layer[conflict[r] & (layer >= 0)]
-        counts = np.bincount(used, minlength=num_layers)
-        free = np.flatnonzero(counts == 0)
-        if free.size:
-            layer[r] = free.max()
-        else:
-            best = counts.min()
-            layer[r] = np.flatnonzero(counts == best).max()
-    return layer
-
-
 class LayerByRoute:
     name = "layer-by-route"
     needs_intruders = False
 
     def __init__(self, net) -> None:
-        sep = net.scenario.separation
-        self.conflict = route_conflicts(net, 2.0 * sep.los_distance_m)
-        self.route_layer = assign_route_layers(self.conflict, net.num_layers)
+        self.route_layer = route_layer_plan(net)
 
     def reset(self, envs: np.ndarray, seeds: Sequence[int]) -> None:
         pass
