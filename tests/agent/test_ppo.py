@@ -146,6 +146,25 @@ def test_ppo_loss_pieces():
     assert torch.isfinite(masked.grad).all()
 
 
+def test_imitation_loss_hand_computed():
+    from quietsky.agent.losses import imitation_loss
+
+    inf = float("-inf")
+    # two samples with a choice (uniform over 3, and over 2), one with a single valid command
+    logits = torch.tensor([[0.0, 0.0, 0.0], [0.0, 0.0, inf], [inf, 0.0, inf]], requires_grad=True)
+    values = torch.tensor([0.0, 1.0, 2.0], requires_grad=True)
+    ret = torch.tensor([1.0, 1.0, 0.0])
+    loss, st = imitation_loss(logits, values, torch.tensor([2, 0, 1]), ret, 0.5)
+    ce = (math.log(3) + math.log(2)) / 2  # the forced sample is left out of the mean
+    assert st["policy_loss"] == pytest.approx(ce)
+    assert st["value_loss"] == pytest.approx(0.5 * (1 + 0 + 4) / 3)
+    assert st["approx_kl"] == 0.0 and st["clip_fraction"] == 0.0
+    assert loss.item() == pytest.approx(ce + 0.5 * st["value_loss"], abs=1e-6)
+    loss.backward()
+    assert torch.isfinite(logits.grad).all()
+    assert logits.grad[0, 2] < 0 < logits.grad[0, 0]  # towards the teacher's command
+
+
 def test_presets_and_config_validation():
     assert set(PPO_PRESETS) == {"fast", "paper"}
     p = PPO_PRESETS["paper"]

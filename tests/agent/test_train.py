@@ -270,3 +270,50 @@ def test_anneal_lr_decays_the_learning_rate_to_zero_over_the_budget(crossing_sce
         lr = [float(r["learning_rate"]) for r in csv.DictReader(f)]
     base = cfg.ppo.learning_rate
     assert lr == pytest.approx([base, 0.75 * base, 0.5 * base, 0.25 * base])
+
+
+def test_imitation_first_flies_like_the_rule(crossing_scenario, tmp_path):
+    """A run that imitates layer-by-route for its updates ends with a greedy policy that
+    gives the rule's commands where a command takes effect, in the states it flies into
+    itself; a PPO run's first update is a PPO update (a ratio: a KL)."""
+    from quietsky.compose import make_env
+
+    def agreement(out) -> float:
+        policy, cfg = load_policy(out / "best.pt", greedy=True)
+        env = make_env(cfg.env, num_envs=2, autoreset=False)
+        rule = resolve_policy("layer-by-route", env.net)
+        obs, _ = env.reset(seed=3)
+        same = total = 0
+        for _ in range(400):
+            free = obs.active & (obs.action_mask.sum(-1) > 1)  # level: a command matters
+            a = policy.act(obs)
+            same += int((a == rule.act(obs))[free].sum())
+            total += int(free.sum())
+            obs, _, _, _, info = env.step(a)
+            if env.sim.state.finished.all():
+                break
+        return same / max(total, 1)
+
+    kw = dict(threads=1, env_preset="rich-risk-plan", scenario=str(crossing_scenario))
+    cfg = make_train_config(0.0, "fast", 0, imitate="layer-by-route", imitate_updates=30, **kw)
+    res = run_training(cfg, tmp_path / "bc", Budget(updates=30))
+    assert all(h["approx_kl"] == 0.0 for h in res.history)
+    losses = [h["policy_loss"] for h in res.history]  # the cross-entropy falls
+    assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:5]), losses
+    assert agreement(tmp_path / "bc") > 0.8
+    ppo = run_training(make_train_config(0.0, "fast", 0, **kw), tmp_path / "ppo", Budget(updates=1))
+    assert ppo.history[0]["approx_kl"] != 0.0
+
+
+def test_imitation_config_errors():
+    from quietsky.agent.config import PPOConfig
+    from quietsky.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="imitate must be one of layer-by-route"):
+        PPOConfig(imitate="random", imitate_updates=3)
+    with pytest.raises(ConfigError, match="go together"):
+        PPOConfig(imitate="layer-by-route")
+    with pytest.raises(ConfigError, match="go together"):
+        PPOConfig(imitate_updates=4)
+    with pytest.raises(ConfigError, match="imitate_updates must be an integer"):
+        PPOConfig(imitate="layer-by-route", imitate_updates=-1)

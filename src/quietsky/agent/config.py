@@ -14,6 +14,8 @@ from quietsky.limits import MAX_MINUTES
 
 NORM_ADV_SCOPES = ("minibatch", "env")
 VALUE_LOSSES = ("mse", "huber")
+#: rules a run can imitate first (PPOConfig.imitate): the baselines without randomness
+IMITATION_RULES = ("layer-by-route", "climb-avoid", "always-climb", "hold-lowest")
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,7 @@ class PPOConfig:
     CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {
         "value_loss": VALUE_LOSSES,
         "norm_adv_by": NORM_ADV_SCOPES,
+        "imitate": IMITATION_RULES,
     }
 
     hidden: int = 64
@@ -104,6 +107,12 @@ class PPOConfig:
     rho_knots: tuple[float, ...] = ()
     """a rho-conditioned policy's per-rho heads (model.py): their rho knots, increasing; () (none
     on the command line): one head"""
+    imitate: str = ""
+    """a rule (a baseline without randomness) whose commands the first imitate_updates
+    updates copy before PPO: the rule flies the rollouts and the model learns its commands
+    (cross-entropy) and their values; empty: none"""
+    imitate_updates: int = 0
+    """updates of imitation (with imitate)"""
     eval_every: int = 10
     """updates between evaluations"""
     eval_episodes: int = 4
@@ -133,6 +142,18 @@ class PPOConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ConfigError(f"{name} must be an integer >= 1, got {v!r}")
+        if self.imitate not in ("",) + IMITATION_RULES:
+            raise ConfigError(
+                f"imitate must be one of {', '.join(IMITATION_RULES)} (or empty: none), "
+                f"got {self.imitate!r}"
+            )
+        n = self.imitate_updates
+        if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+            raise ConfigError(f"imitate_updates must be an integer >= 0, got {n!r}")
+        if bool(self.imitate) != (n > 0):
+            raise ConfigError(
+                "imitate and imitate_updates go together: a rule and a number of updates > 0"
+            )
         if self.norm_adv_by not in NORM_ADV_SCOPES:
             raise ConfigError(
                 f"norm_adv_by must be one of {', '.join(NORM_ADV_SCOPES)}, got {self.norm_adv_by!r}"
@@ -217,13 +238,16 @@ def make_train_config(
     norm_adv_by: str | None = None,
     rho_knots: tuple[float, ...] | None = None,
     anneal_lr: bool = False,
+    imitate: str = "",
+    imitate_updates: int = 0,
     **env_overrides,
 ) -> TrainConfig:
     """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``,
     ``norm_adv_by`` its advantage normalisation (None: ``env`` for a rho-conditioned env, whose
     envs each have their own rho, else the preset's), ``rho_knots`` the per-rho heads of a
     conditioned policy (None: :func:`default_knots`; ``()``: one head); ``anneal_lr`` decays the
-    learning rate linearly to 0 over an updates budget."""
+    learning rate linearly to 0 over an updates budget; ``imitate`` a rule the first
+    ``imitate_updates`` updates copy."""
     if preset not in PPO_PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
     if env_preset not in ENV_PRESETS:
@@ -245,6 +269,8 @@ def make_train_config(
         ppo = dataclasses.replace(ppo, rho_knots=tuple(rho_knots))
     if anneal_lr:
         ppo = dataclasses.replace(ppo, anneal_lr=True)
+    if imitate or imitate_updates:
+        ppo = dataclasses.replace(ppo, imitate=imitate, imitate_updates=imitate_updates)
     return TrainConfig(env, ppo, seed)
 
 

@@ -92,6 +92,44 @@ def ppo_loss(
     return loss, stats
 
 
+def imitation_loss(
+    logits: torch.Tensor,
+    values: torch.Tensor,
+    actions: torch.Tensor,
+    returns: torch.Tensor,
+    vf_coef: float,
+    value_loss: str = "mse",
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """Behaviour-cloning loss on a minibatch of B samples whose ``actions`` a teacher chose
+    (valid commands: their logits are finite): ``loss = cross-entropy + vf_coef * value``, the
+    cross-entropy of the policy to the teacher's commands (a mean over the samples with more
+    than one valid command, the others have nothing to learn) and the value loss of
+    :func:`ppo_loss` on the teacher's returns, per-sample means. The statistics have
+    :func:`ppo_loss`'s keys (``policy_loss`` is the cross-entropy; no ratio: KL and clip
+    fraction 0)."""
+    logp_all = torch.log_softmax(logits, dim=-1)
+    # the mean over the samples with a choice: one valid command costs 0 and would dilute it
+    free = (torch.isfinite(logits).sum(-1) > 1).to(logits.dtype)
+    taken = logp_all.gather(1, actions[:, None]).squeeze(1)
+    ce = -(taken * free).sum() / free.sum().clamp(min=1.0)
+    probs = logp_all.exp()
+    entropy = -(probs * torch.where(probs > 0, logp_all, torch.zeros_like(logp_all))).sum(-1).mean()
+    if value_loss == "huber":
+        v = F.huber_loss(values, returns, delta=1.0)
+    else:
+        v = 0.5 * ((values - returns) ** 2).mean()
+    loss = ce + vf_coef * v
+    with torch.no_grad():
+        stats = {
+            "policy_loss": float(ce),
+            "value_loss": float(v),
+            "entropy": float(entropy),
+            "approx_kl": 0.0,
+            "clip_fraction": 0.0,
+        }
+    return loss, stats
+
+
 def normalise_per_env(adv: np.ndarray, active: np.ndarray, num_envs: int) -> np.ndarray:
     """Advantages ``[T, E * A]`` with each env's active samples scaled to mean 0, std 1 (an env
     with one sample keeps it centred only); inactive entries stay 0."""

@@ -25,10 +25,15 @@ Implementation details (numbered, as CleanRL documents its PPO):
    rollout's small forward passes the ``auto`` rule of :mod:`quietsky.agent.threads` (one
    thread unless a pass is large), capped at ``num_threads``. One seed gives the same weights
    bit for bit.
-10. Model selection: a periodic evaluation on held-out episode seeds (greedy by default) picks
+10. Imitation first (``imitate``, beyond the reference): for the first ``imitate_updates``
+    updates the model learns a rule's commands in the states its own sampled policy flies into
+    (DAgger: the cross-entropy to the rule's command, and the value loss on the returns,
+    :func:`~quietsky.agent.losses.imitation_loss`); PPO then starts from a policy that flies
+    like the rule, with a value function of its own returns.
+11. Model selection: a periodic evaluation on held-out episode seeds (greedy by default) picks
     ``best.pt`` by mean return per aircraft, not a noisy training mean (spec 9.21); a tie goes
     to the later checkpoint (:func:`improves`).
-11. ``last.pt`` holds everything (model, optimizer, RNG states, the envs' full state, progress),
+12. ``last.pt`` holds everything (model, optimizer, RNG states, the envs' full state, progress),
     written atomically every ``checkpoint_every`` updates, so ``--resume`` after any
     interruption, SIGKILL included, continues exactly where the checkpoint left off.
 """
@@ -230,6 +235,11 @@ def train(
     else:
         obs, _ = env.reset(seed=cfg.seed)
     t_start = time.perf_counter() - prog.seconds
+    teacher = None
+    if ppo.imitate:
+        from quietsky.policies import make_baseline
+
+        teacher = make_baseline(ppo.imitate, env.net)  # a rule without randomness or state
 
     first = prog.update == 0
     while first or not budget.spent(prog.update, prog.env_steps, time.perf_counter() - t_start):
@@ -239,7 +249,10 @@ def train(
             optimizer.param_groups[0]["lr"] = frac * ppo.learning_rate
 
         # -- 1. rollout: T steps of every env ---------------------------------------------------
-        ro, obs = collect_rollout(env, model, obs, generator, cfg, dev)
+        imitating = teacher is not None and prog.update < ppo.imitate_updates
+        ro, obs = collect_rollout(
+            env, model, obs, generator, cfg, dev, teacher if imitating else None
+        )
         T = ppo.rollout_steps
         finished, rollout_s = ro.finished, ro.seconds
 
@@ -257,7 +270,7 @@ def train(
         n = int(b["adv"].shape[0])
 
         # -- 3. optimise: epochs x shuffled minibatches ------------------------------------------
-        stats, update_s = optimise(model, optimizer, b, rng, ppo, dev)
+        stats, update_s = optimise(model, optimizer, b, rng, ppo, dev, imitate=imitating)
 
         # -- 4. bookkeeping, logging, evaluation, checkpoints ------------------------------------
         prog.update += 1

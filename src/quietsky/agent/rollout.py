@@ -12,9 +12,10 @@ import numpy as np
 import torch
 
 from quietsky.agent.config import PPOConfig, TrainConfig
-from quietsky.agent.losses import ppo_loss
+from quietsky.agent.losses import imitation_loss, ppo_loss
 from quietsky.agent.threads import auto_threads, macs_per_row
 from quietsky.env.observation import Observation
+from quietsky.policies.base import HOLD
 
 
 def observation_tensors(obs: Observation, idx: np.ndarray, device) -> tuple[torch.Tensor, ...]:
@@ -52,10 +53,13 @@ class Rollout:
 
 
 def collect_rollout(
-    env, model, obs, generator, cfg: TrainConfig, dev
+    env, model, obs, generator, cfg: TrainConfig, dev, teacher=None
 ) -> tuple[Rollout, Observation]:
     """Run ``rollout_steps`` steps of ``env`` from ``obs`` with the sampled policy; returns the
-    rollout and the observation it ends on."""
+    rollout and the observation it ends on. With a ``teacher`` policy (imitation) the stored
+    actions are the teacher's commands in the states the policy flies into (DAgger: the policy
+    learns the rule where its own mistakes take it; a masked-out command becomes hold, what the
+    env does with it)."""
     ppo = cfg.ppo
     t0 = time.perf_counter()
     E, A = env.num_envs, env.max_aircraft
@@ -74,7 +78,12 @@ def collect_rollout(
         with torch.no_grad():
             logits, value = model(*inputs)
             action = sample_actions(logits, generator)
-            logp = torch.log_softmax(logits, -1).gather(1, action[:, None]).squeeze(1)
+            label = action
+            if teacher is not None:  # the teacher's command where the policy flies (DAgger)
+                taught = torch.from_numpy(teacher.act(obs).reshape(-1)[idx]).to(dev)
+                valid = inputs[3].gather(1, taught[:, None]).squeeze(1)
+                label = torch.where(valid, taught, torch.full_like(taught, HOLD))
+            logp = torch.log_softmax(logits, -1).gather(1, label[:, None]).squeeze(1)
         actions = np.ones(E * A, dtype=np.int64)
         actions[idx] = action.cpu().numpy()
         obs, reward, term, trunc, info = env.step(actions.reshape(E, A))
@@ -90,7 +99,7 @@ def collect_rollout(
             dense["trunc_value"][t, tidx] = tv.cpu().numpy()
         for name, x in zip(("own", "intr", "imask", "amask"), inputs):
             stored[name].append(x)
-        stored["action"].append(action)
+        stored["action"].append(label)
         stored["logp"].append(logp)
         finished += info["episodes"]
     idx = np.flatnonzero(obs.active.reshape(-1))
@@ -104,10 +113,13 @@ def collect_rollout(
     return rollout, obs
 
 
-def optimise(model, optimizer, batch: dict, rng, ppo: PPOConfig, dev) -> tuple[dict, float]:
+def optimise(
+    model, optimizer, batch: dict, rng, ppo: PPOConfig, dev, imitate: bool = False
+) -> tuple[dict, float]:
     """``epochs`` passes of shuffled minibatches over ``batch`` (the rollout's active samples
-    with their advantages ``adv`` and returns ``ret``); returns the mean loss statistics and
-    the seconds it took."""
+    with their advantages ``adv`` and returns ``ret``): the PPO loss, or with ``imitate`` the
+    behaviour-cloning loss of a teacher's rollout; returns the mean loss statistics and the
+    seconds it took."""
     t1 = time.perf_counter()
     torch.set_num_threads(ppo.num_threads)
     model.train()
@@ -120,13 +132,18 @@ def optimise(model, optimizer, batch: dict, rng, ppo: PPOConfig, dev) -> tuple[d
         for start in range(0, n, ppo.minibatch_size):
             mb = perm[start : start + ppo.minibatch_size]
             logits, values = model(b["own"][mb], b["intr"][mb], b["imask"][mb], b["amask"][mb])
-            a_mb = b["adv"][mb]
-            if ppo.norm_adv and ppo.norm_adv_by == "minibatch" and mb.numel() > 1:
-                a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
-            loss, st = ppo_loss(
-                logits, values, b["action"][mb], b["logp"][mb], a_mb, b["ret"][mb],
-                ppo.clip_coef, ppo.vf_coef, ppo.ent_coef, ppo.value_loss,
-            )  # fmt: skip
+            if imitate:
+                loss, st = imitation_loss(
+                    logits, values, b["action"][mb], b["ret"][mb], ppo.vf_coef, ppo.value_loss
+                )
+            else:
+                a_mb = b["adv"][mb]
+                if ppo.norm_adv and ppo.norm_adv_by == "minibatch" and mb.numel() > 1:
+                    a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
+                loss, st = ppo_loss(
+                    logits, values, b["action"][mb], b["logp"][mb], a_mb, b["ret"][mb],
+                    ppo.clip_coef, ppo.vf_coef, ppo.ent_coef, ppo.value_loss,
+                )  # fmt: skip
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             if ppo.max_grad_norm is not None:

@@ -150,7 +150,13 @@ def add_train_command(sub) -> None:
     add_fields(
         tr,
         PPOConfig,
-        {"norm_adv_by": "--adv-norm", "rho_knots": "--rho-knots", "anneal_lr": "--anneal-lr"},
+        {
+            "norm_adv_by": "--adv-norm",
+            "rho_knots": "--rho-knots",
+            "anneal_lr": "--anneal-lr",
+            "imitate": "--imitate",
+            "imitate_updates": "--imitate-updates",
+        },
         norm_adv_by=dict(
             default=None,
             default_text="env for a rho-conditioned policy, each env having its own rho; else "
@@ -161,6 +167,8 @@ def add_train_command(sub) -> None:
             default=None,
             default_text=f"a list's own values, {RANGE_KNOTS} even knots on a range",
         ),
+        imitate=dict(default_text="none"),
+        imitate_updates=dict(type=A.int_in(1, 10**9), default=None, default_text="none"),
     )
     add_fields(tr, RunConfig, ["env_preset"])
     add_fields(

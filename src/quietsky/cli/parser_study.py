@@ -59,6 +59,8 @@ def add_study_commands(sub) -> None:
             "snapshot_every": "--snapshot-every",
             "energy_weights": "--energy-weights",
             "energy_term": "--energy-term",
+            "imitate": "--imitate",
+            "imitate_updates": "--imitate-updates",
         },
         rhos=dict(
             type=None, default="0:1:0.1", more=": start:stop:step (stop included) or a comma list"
@@ -72,6 +74,8 @@ def add_study_commands(sub) -> None:
         conditioned_updates=dict(type=UPDATES, default_text="--updates"),
         snapshot_every=dict(type=A.int_in(1, 10**9)),
         energy_weights=dict(type=A.weight_list, metavar="W[,W...]"),
+        imitate=dict(default_text="none"),
+        imitate_updates=dict(type=A.int_in(1, 10**9), default=None, default_text="none"),
     )
     sw.add_argument(
         "--pretrained",

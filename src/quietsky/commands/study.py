@@ -71,6 +71,8 @@ def sweep_from_args(ns) -> tuple[SweepConfig, ExecutorConfig]:
         **dcb_overrides(ns.dcb, ns.dcb_node, ns.dcb_replan),
         energy_weights=ns.energy_weights,
         energy_term=ns.energy_term,
+        imitate=ns.imitate,
+        imitate_updates=ns.imitate_updates or 0,
     )
     out = f"runs/sweep-{'pretrained' if ns.pretrained else ns.preset}"
     return cfg, ExecutorConfig.from_args(ns, out)

@@ -48,7 +48,8 @@ class RunConfig:
     """PPO preset: fast or paper"""
     env_preset: str = "default"
     """env preset: default (corrected MDP), paper (the reference's), rich, risk, rich-risk,
-    rich-route-risk, rich-risk-priority, rich-route-risk-priority, rich-risk-jitter"""
+    rich-route-risk, rich-risk-priority, rich-route-risk-priority, rich-risk-plan,
+    rich-risk-jitter"""
     seed: int = 0
     """random seed: one seed gives one result"""
     snapshot_every: int | None = None
@@ -101,7 +102,8 @@ class RunConfig:
         extra.update(dcb_overrides(ns.dcb, ns.dcb_node, ns.dcb_replan))
         cfg = make_train_config(
             rho, ns.preset, ns.seed, ns.env_preset, ns.threads, scenario=ns.scenario,
-            norm_adv_by=ns.adv_norm, rho_knots=ns.rho_knots, anneal_lr=ns.anneal_lr, **extra,
+            norm_adv_by=ns.adv_norm, rho_knots=ns.rho_knots, anneal_lr=ns.anneal_lr,
+            imitate=ns.imitate, imitate_updates=ns.imitate_updates or 0, **extra,
         )  # fmt: skip
         given = ns.updates is not None or ns.steps is not None or ns.minutes is not None
         budget = Budget(

@@ -15,6 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from quietsky.agent.config import IMITATION_RULES
 from quietsky.env.reward import ENERGY_TERMS
 from quietsky.errors import DataError, QuietskyError
 from quietsky.io import read_json_file
@@ -79,6 +80,7 @@ class SweepConfig:
     CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {
         "source": SOURCES,
         "energy_term": ENERGY_TERMS,
+        "imitate": IMITATION_RULES,
     }
 
     rhos: tuple[float, ...]
@@ -89,7 +91,7 @@ class SweepConfig:
     """PPO preset: fast or paper"""
     env_preset: str = "default"
     """env preset: default, paper, rich, risk, rich-risk, rich-route-risk, rich-risk-priority,
-    rich-route-risk-priority or rich-risk-jitter"""
+    rich-route-risk-priority, rich-risk-plan or rich-risk-jitter"""
     scenario: str = "south-austin"
     """built-in name (south-austin, lakeside) or path to a scenario .toml"""
     train_updates: int = 250
@@ -132,8 +134,14 @@ class SweepConfig:
     energy_term: str = "power"
     """power: battery energy above level flight; per-climb: the fixed penalty of 0.05 per climb
     (energy weights 0.05), at every rho"""
+    imitate: str = ""
+    """a rule every trained cell imitates for its first imitate_updates updates before PPO
+    (quietsky.agent.ppo): layer-by-route, climb-avoid, always-climb or hold-lowest"""
+    imitate_updates: int = 0
+    """updates of imitation (with imitate)"""
 
     def __post_init__(self) -> None:
+        from quietsky.agent.config import PPOConfig
         from quietsky.agent.ppo import PPO_PRESETS
         from quietsky.dcb import check_dcb_nodes
         from quietsky.env.vector import ENV_PRESETS
@@ -183,6 +191,10 @@ class SweepConfig:
         except (ConfigError, TypeError) as e:
             raise SweepError(str(e)) from None
         self._check_energy()
+        try:
+            PPOConfig(imitate=self.imitate, imitate_updates=self.imitate_updates)
+        except ConfigError as e:
+            raise SweepError(str(e)) from None
         if len(self.rhos) * len(self.energy_weights) * self.seeds > MAX_SWEEP_CELLS:
             raise SweepError(
                 f"{len(self.rhos)} rho values x {self.seeds} seeds = "
