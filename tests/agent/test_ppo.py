@@ -163,6 +163,16 @@ def test_imitation_loss_hand_computed():
     loss.backward()
     assert torch.isfinite(logits.grad).all()
     assert logits.grad[0, 2] < 0 < logits.grad[0, 0]  # towards the teacher's command
+    # smoothing 0.1: 0.9 on the teacher's command, 0.1 shared by the other valid ones
+    _, st = imitation_loss(logits, values, torch.tensor([2, 0, 1]), ret, 0.5, smoothing=0.1)
+    assert st["policy_loss"] == pytest.approx(ce)  # uniform rows: every target costs the same
+    skewed = torch.tensor([[0.0, 0.0, 2.0]])
+    _, st = imitation_loss(
+        skewed, torch.zeros(1), torch.tensor([2]), torch.zeros(1), 0.5, smoothing=0.1
+    )
+    lp = torch.log_softmax(skewed, -1)[0]
+    want = -(0.9 * lp[2] + 0.05 * lp[0] + 0.05 * lp[1]).item()
+    assert st["policy_loss"] == pytest.approx(want)
 
 
 def test_presets_and_config_validation():

@@ -317,3 +317,5 @@ def test_imitation_config_errors():
         PPOConfig(imitate_updates=4)
     with pytest.raises(ConfigError, match="imitate_updates must be an integer"):
         PPOConfig(imitate="layer-by-route", imitate_updates=-1)
+    with pytest.raises(ConfigError, match="imitate_smoothing must be a number in"):
+        PPOConfig(imitate="layer-by-route", imitate_updates=3, imitate_smoothing=1.0)

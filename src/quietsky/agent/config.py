@@ -113,6 +113,9 @@ class PPOConfig:
     (cross-entropy) and their values; empty: none"""
     imitate_updates: int = 0
     """updates of imitation (with imitate)"""
+    imitate_smoothing: float = 0.1
+    """label smoothing of the imitation: the share of the target spread over the other valid
+    commands, so the policy PPO starts from still explores (0: plain cross-entropy)"""
     eval_every: int = 10
     """updates between evaluations"""
     eval_episodes: int = 4
@@ -150,6 +153,9 @@ class PPOConfig:
         n = self.imitate_updates
         if isinstance(n, bool) or not isinstance(n, int) or n < 0:
             raise ConfigError(f"imitate_updates must be an integer >= 0, got {n!r}")
+        sm = self.imitate_smoothing
+        if isinstance(sm, bool) or not isinstance(sm, (int, float)) or not 0.0 <= sm < 1.0:
+            raise ConfigError(f"imitate_smoothing must be a number in [0, 1), got {sm!r}")
         if bool(self.imitate) != (n > 0):
             raise ConfigError(
                 "imitate and imitate_updates go together: a rule and a number of updates > 0"

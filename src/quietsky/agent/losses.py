@@ -99,18 +99,27 @@ def imitation_loss(
     returns: torch.Tensor,
     vf_coef: float,
     value_loss: str = "mse",
+    smoothing: float = 0.0,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """Behaviour-cloning loss on a minibatch of B samples whose ``actions`` a teacher chose
     (valid commands: their logits are finite): ``loss = cross-entropy + vf_coef * value``, the
     cross-entropy of the policy to the teacher's commands (a mean over the samples with more
-    than one valid command, the others have nothing to learn) and the value loss of
+    than one valid command, the others have nothing to learn; with ``smoothing`` = e the target
+    puts 1 - e on the teacher's command and e spread evenly over the other valid ones, so the
+    policy keeps some entropy for the PPO that follows) and the value loss of
     :func:`ppo_loss` on the teacher's returns, per-sample means. The statistics have
     :func:`ppo_loss`'s keys (``policy_loss`` is the cross-entropy; no ratio: KL and clip
     fraction 0)."""
     logp_all = torch.log_softmax(logits, dim=-1)
     # the mean over the samples with a choice: one valid command costs 0 and would dilute it
-    free = (torch.isfinite(logits).sum(-1) > 1).to(logits.dtype)
+    valid = torch.isfinite(logits)
+    n_valid = valid.sum(-1)
+    free = (n_valid > 1).to(logits.dtype)
     taken = logp_all.gather(1, actions[:, None]).squeeze(1)
+    if smoothing > 0:
+        others = torch.where(valid, logp_all, torch.zeros_like(logp_all)).sum(-1) - taken
+        share = smoothing / (n_valid - 1).clamp(min=1).to(logits.dtype)
+        taken = (1.0 - smoothing) * taken + share * others
     ce = -(taken * free).sum() / free.sum().clamp(min=1.0)
     probs = logp_all.exp()
     entropy = -(probs * torch.where(probs > 0, logp_all, torch.zeros_like(logp_all))).sum(-1).mean()

@@ -134,8 +134,9 @@ def optimise(
             logits, values = model(b["own"][mb], b["intr"][mb], b["imask"][mb], b["amask"][mb])
             if imitate:
                 loss, st = imitation_loss(
-                    logits, values, b["action"][mb], b["ret"][mb], ppo.vf_coef, ppo.value_loss
-                )
+                    logits, values, b["action"][mb], b["ret"][mb], ppo.vf_coef, ppo.value_loss,
+                    ppo.imitate_smoothing,
+                )  # fmt: skip
             else:
                 a_mb = b["adv"][mb]
                 if ppo.norm_adv and ppo.norm_adv_by == "minibatch" and mb.numel() > 1:
