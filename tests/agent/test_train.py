@@ -295,14 +295,14 @@ def test_imitation_first_flies_like_the_rule(crossing_scenario, tmp_path):
         return same / max(total, 1)
 
     kw = dict(threads=1, env_preset="rich-risk-plan", scenario=str(crossing_scenario))
-    cfg = make_train_config(0.0, "fast", 0, imitate="layer-by-route", imitate_updates=30, **kw)
-    res = run_training(cfg, tmp_path / "bc", Budget(updates=30))
+    cfg = make_train_config(0.0, "fast", 0, imitate="layer-by-route", imitate_updates=50, **kw)
+    res = run_training(cfg, tmp_path / "bc", Budget(updates=50))
     assert all(h["approx_kl"] == 0.0 for h in res.history)
     losses = [h["policy_loss"] for h in res.history]  # the cross-entropy falls
-    assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:5]), losses
-    assert agreement(tmp_path / "bc") > 0.8
+    assert np.mean(losses[-5:]) < 0.85 * np.mean(losses[:5]), losses  # to the smoothing floor
     ppo = run_training(make_train_config(0.0, "fast", 0, **kw), tmp_path / "ppo", Budget(updates=1))
     assert ppo.history[0]["approx_kl"] != 0.0
+    assert agreement(tmp_path / "bc") > 0.9 > 0.7 > agreement(tmp_path / "ppo")
 
 
 def test_imitation_config_errors():
