@@ -331,3 +331,40 @@ def test_pretrained_sweep_flies_the_presets_jittered_episodes(tmp_path):
     assert [float(r["clean_los_events"]) for r in rule] == [
         w.scalars["clean_los_events"] for w in want
     ]
+
+
+@pytest.mark.slow
+def test_a_larger_budget_resumes_the_cells(scenario, tmp_path):
+    """The same sweep with more --updates resumes every trained cell from its last.pt and
+    evaluates it again; fewer updates is a different sweep."""
+    import json
+
+    from quietsky.agent.checkpoint import load_checkpoint
+
+    cfg = SweepConfig(
+        rhos=(0.0,),
+        seeds=1,
+        scenario=scenario,
+        train_updates=1,
+        eval_episodes=1,
+        baselines=("hold-lowest",),
+    )
+    run_sweep(cfg, tmp_path)
+    cell = tmp_path / "cells" / "rho0-seed0"
+    assert json.loads((cell / "done.json").read_text())["updates"] == 1
+    more = dataclasses.replace(cfg, train_updates=2)
+    run_sweep(more, tmp_path)
+    assert load_checkpoint(cell / "last.pt")["progress"]["update"] == 2
+    done = json.loads((cell / "done.json").read_text())
+    assert done["updates"] == 2
+    assert json.loads((tmp_path / "sweep.json").read_text())["train_updates"] == 2
+    with pytest.raises(SweepError, match="holds a different sweep"):
+        run_sweep(cfg, tmp_path)
+    # a cell finished before done.json recorded its updates: last.pt's progress decides
+    del done["updates"]
+    (cell / "done.json").write_text(json.dumps(done))
+    from quietsky.experiments.sweep import cells_of
+
+    (c,) = [c for c in cells_of(more) if c.kind == "train"]
+    assert c.done(tmp_path, more)
+    assert not c.done(tmp_path, dataclasses.replace(more, train_updates=3))

@@ -31,6 +31,7 @@ and their return per aircraft can be recomputed for any ρ from the two reward-t
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -107,7 +108,7 @@ def run_sweep(
     out = Path(out_dir)
     with DirLock(out, "sweep"):
         _claim_directory(cfg, out, scenario_sha, allow_scenario_change)
-        todo = longest_first([c for c in cells_of(cfg) if not c.done(out)], cfg)
+        todo = longest_first([c for c in cells_of(cfg) if not c.done(out, cfg)], cfg)
         if todo:
             kw = {"allow_scenario_change": allow_scenario_change}
             if backend == "ray":
@@ -115,6 +116,20 @@ def run_sweep(
             else:
                 run_local(run_cell, todo, cfg, out, workers, on_done, **kw)
         return collect(cfg, out, net.zone_names)
+
+
+def _more_updates(saved: SweepConfig, cfg: SweepConfig) -> bool:
+    """Whether ``cfg`` is the sweep ``saved`` with a training budget at least as large (per-rho
+    and conditioned updates): its cells resume from their ``last.pt`` to the new budget and
+    are evaluated again (a smaller budget is a different sweep)."""
+    if cfg.source != "train":
+        return False
+    same = dataclasses.replace(
+        saved, train_updates=cfg.train_updates, conditioned_updates=cfg.conditioned_updates
+    )
+    old_c = saved.conditioned_updates or saved.train_updates
+    new_c = cfg.conditioned_updates or cfg.train_updates
+    return same == cfg and cfg.train_updates >= saved.train_updates and new_c >= old_c
 
 
 def _claim_directory(cfg: SweepConfig, out: Path, scenario_sha: str, allow_change: bool) -> None:
@@ -135,7 +150,9 @@ def _claim_directory(cfg: SweepConfig, out: Path, scenario_sha: str, allow_chang
             ) from None
         atomic_write_json(marker, record)  # nothing ran yet: write it anew
         return
-    if saved != cfg:
+    if saved != cfg and _more_updates(saved, cfg):
+        atomic_write_json(marker, record)  # a larger budget: the cells resume to it
+    elif saved != cfg:
         if started:
             raise SweepError(
                 f"{out} holds a different sweep ({marker}); re-run it with the same arguments "

@@ -64,10 +64,12 @@ class Cell:
             ]
         return [(m, cast(float, self.rho), f"eval-{m}.json") for m in cfg.eval_modes]
 
-    def done(self, out: Path) -> bool:
+    def done(self, out: Path, cfg: SweepConfig | None = None) -> bool:
         """Finished: a baseline's file holds its evaluation; a training cell's ``done.json``
-        names the SHA-256 of the ``best.pt`` and of each evaluation file that are there now.
-        A damaged file means not finished: the sweep redoes the cell."""
+        names the SHA-256 of the ``best.pt`` and of each evaluation file that are there now,
+        and (given the sweep's ``cfg``) a trained cell has had this budget's updates (a sweep
+        re-run with more ``--updates`` resumes it). A damaged file means not finished: the
+        sweep redoes the cell."""
         p = self.path(out)
         if self.kind == "baseline":
             try:
@@ -81,6 +83,8 @@ class Cell:
                 return False
             if done.get("checkpoint_sha256") != file_sha256(p / "best.pt"):
                 return False
+            if cfg is not None and cfg.source == "train" and not self._trained_enough(p, done, cfg):
+                return False
             evals = done.get("evals") or {}
             return bool(evals) and all(
                 # keys are file names (older sweeps: evaluation modes)
@@ -89,6 +93,19 @@ class Cell:
             )
         except (OSError, ValueError):
             return False
+
+    def _trained_enough(self, run_dir: Path, done: dict, cfg: SweepConfig) -> bool:
+        """Whether the cell's training reached this sweep's budget: ``done.json``'s
+        ``updates`` (cells finished before it recorded them: ``last.pt``'s progress)."""
+        updates = done.get("updates")
+        if not isinstance(updates, int):
+            from quietsky.agent.checkpoint import CheckpointError, load_checkpoint
+
+            try:
+                updates = int(load_checkpoint(run_dir / "last.pt")["progress"]["update"])
+            except (OSError, CheckpointError, KeyError, TypeError, ValueError):
+                return False  # a missing or unreadable last.pt: train (resume) again
+        return updates >= self.updates(cfg)
 
 
 def recorded_sha(path: Path) -> str | None:
@@ -272,6 +289,7 @@ def _evaluate_cell(
             },
         )
     evals = {name: file_sha256(run_dir / name) for _, _, name in cell.evaluations(cfg)}
-    atomic_write_json(
-        run_dir / "done.json", {"cell": cell.name, "checkpoint_sha256": sha, "evals": evals}
-    )
+    record = {"cell": cell.name, "checkpoint_sha256": sha, "evals": evals}
+    if cfg.source == "train":
+        record["updates"] = cell.updates(cfg)
+    atomic_write_json(run_dir / "done.json", record)
