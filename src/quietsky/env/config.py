@@ -238,6 +238,7 @@ ENV_PRESETS = {
         obs_features="rich-priority", separation_term="route-risk"
     ),
     "rich-risk-plan": EnvConfig(obs_features="rich-plan", separation_term="risk"),
+    "rich-route-risk-plan": EnvConfig(obs_features="rich-plan", separation_term="route-risk"),
     "rich-risk-jitter": EnvConfig(
         obs_features="rich", separation_term="risk", departure_jitter_s=JITTER_PRESET_S
     ),

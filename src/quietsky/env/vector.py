@@ -67,8 +67,9 @@ paper reward, paper timing: exactly the reference, never changed by the options 
 ``"rich"`` (rich observations), ``"risk"`` (risk separation term), ``"rich-risk"`` (both),
 ``"rich-route-risk"`` (rich observations, route-risk term), ``"rich-risk-priority"`` and
 ``"rich-route-risk-priority"`` (``rich-risk`` and ``rich-route-risk`` with the right-of-way
-intruder feature), ``"rich-risk-plan"`` (``rich-risk`` with the network's route-layer plan
-in the ownship features), ``"rich-risk-jitter"`` (``rich-risk`` on schedules jittered by 60 s).
+intruder feature), ``"rich-risk-plan"`` and ``"rich-route-risk-plan"`` (``rich-risk`` and
+``rich-route-risk`` with the network's route-layer plan in the ownship features),
+``"rich-risk-jitter"`` (``rich-risk`` on schedules jittered by 60 s).
 
 **Determinism.** The scenario is deterministic; given the same actions the env produces the
 same outputs bit for bit. ``reset(seed)`` numbers episodes; with a rho range (list) or a
