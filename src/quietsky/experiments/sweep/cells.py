@@ -289,7 +289,7 @@ def _evaluate_cell(
             },
         )
     evals = {name: file_sha256(run_dir / name) for _, _, name in cell.evaluations(cfg)}
-    record = {"cell": cell.name, "checkpoint_sha256": sha, "evals": evals}
+    record: dict[str, Any] = {"cell": cell.name, "checkpoint_sha256": sha, "evals": evals}
     if cfg.source == "train":
         record["updates"] = cell.updates(cfg)
     atomic_write_json(run_dir / "done.json", record)
