@@ -63,6 +63,12 @@ def test_sweep_configs_from_one_function():
     assert ex == ExecutorConfig(out=Path("runs/sweep-fast"), workers=2)
     cfg, ex = sweep_from_args(parse_cli("sweep", "--rho", "0.2", "--pretrained")[0])
     assert cfg.seeds == 1 and cfg.source == "pretrained" and ex.out == Path("runs/sweep-pretrained")
+    ns, _ = parse_cli(
+        "sweep", "--rho", "0", "--imitate", "layer-by-route", "--imitate-updates", "10",
+        "--imitate-smoothing", "0.2",
+    )  # fmt: skip
+    cfg, _ = sweep_from_args(ns)
+    assert (cfg.imitate, cfg.imitate_updates, cfg.imitate_smoothing) == ("layer-by-route", 10, 0.2)
 
 
 def test_reproduce_config():

@@ -155,6 +155,21 @@ def test_run_config_from_args_is_make_train_config_and_leaves_the_namespace():
     assert not run.ppo.anneal_lr
     run = RunConfig.from_args(_train_ns("--rho", "0", "--updates", "8", "--anneal-lr"))
     assert run.ppo.anneal_lr and run.train_config == make_train_config(0.0, anneal_lr=True)
+    run = RunConfig.from_args(
+        _train_ns("--rho", "0", "--imitate", "layer-by-route", "--imitate-updates", "5")
+    )
+    assert (run.ppo.imitate, run.ppo.imitate_updates, run.ppo.imitate_smoothing) == (
+        "layer-by-route", 5, 0.1,
+    )  # fmt: skip
+    run = RunConfig.from_args(
+        _train_ns("--rho", "0", "--imitate", "climb-avoid", "--imitate-updates", "2",
+                  "--imitate-smoothing", "0.3")
+    )  # fmt: skip
+    assert run.train_config == make_train_config(
+        0.0, imitate="climb-avoid", imitate_updates=2, imitate_smoothing=0.3
+    )
+    with pytest.raises(SystemExit):
+        _train_ns("--rho", "0", "--imitate", "random", "--imitate-updates", "2")
 
 
 def test_run_config_of_a_conditioned_run():

@@ -368,3 +368,12 @@ def test_a_larger_budget_resumes_the_cells(scenario, tmp_path):
     (c,) = [c for c in cells_of(more) if c.kind == "train"]
     assert c.done(tmp_path, more)
     assert not c.done(tmp_path, dataclasses.replace(more, train_updates=3))
+
+
+def test_imitation_settings_are_checked():
+    with pytest.raises(SweepError, match="imitate and imitate_updates go together"):
+        SweepConfig(rhos=(0.0,), imitate="layer-by-route")
+    with pytest.raises(SweepError, match="imitate_smoothing must be a number in"):
+        SweepConfig(rhos=(0.0,), imitate="layer-by-route", imitate_updates=2, imitate_smoothing=1.5)
+    cfg = SweepConfig(rhos=(0.0,), imitate="layer-by-route", imitate_updates=2)
+    assert SweepConfig.from_dict(cfg.to_dict()) == cfg

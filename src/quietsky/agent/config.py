@@ -246,6 +246,7 @@ def make_train_config(
     anneal_lr: bool = False,
     imitate: str = "",
     imitate_updates: int = 0,
+    imitate_smoothing: float | None = None,
     **env_overrides,
 ) -> TrainConfig:
     """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``,
@@ -253,7 +254,8 @@ def make_train_config(
     envs each have their own rho, else the preset's), ``rho_knots`` the per-rho heads of a
     conditioned policy (None: :func:`default_knots`; ``()``: one head); ``anneal_lr`` decays the
     learning rate linearly to 0 over an updates budget; ``imitate`` a rule the first
-    ``imitate_updates`` updates copy."""
+    ``imitate_updates`` updates copy, with label smoothing ``imitate_smoothing`` (None: the
+    preset's)."""
     if preset not in PPO_PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
     if env_preset not in ENV_PRESETS:
@@ -277,6 +279,8 @@ def make_train_config(
         ppo = dataclasses.replace(ppo, anneal_lr=True)
     if imitate or imitate_updates:
         ppo = dataclasses.replace(ppo, imitate=imitate, imitate_updates=imitate_updates)
+    if imitate_smoothing is not None:
+        ppo = dataclasses.replace(ppo, imitate_smoothing=float(imitate_smoothing))
     return TrainConfig(env, ppo, seed)
 
 

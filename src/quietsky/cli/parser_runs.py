@@ -156,6 +156,7 @@ def add_train_command(sub) -> None:
             "anneal_lr": "--anneal-lr",
             "imitate": "--imitate",
             "imitate_updates": "--imitate-updates",
+            "imitate_smoothing": "--imitate-smoothing",
         },
         norm_adv_by=dict(
             default=None,
@@ -169,6 +170,7 @@ def add_train_command(sub) -> None:
         ),
         imitate=dict(default_text="none"),
         imitate_updates=dict(type=A.int_in(1, 10**9), default=None, default_text="none"),
+        imitate_smoothing=dict(type=A.float_in(0.0, 0.95, lo_open=False)),
     )
     add_fields(tr, RunConfig, ["env_preset"])
     add_fields(

@@ -61,6 +61,7 @@ def add_study_commands(sub) -> None:
             "energy_term": "--energy-term",
             "imitate": "--imitate",
             "imitate_updates": "--imitate-updates",
+            "imitate_smoothing": "--imitate-smoothing",
         },
         rhos=dict(
             type=None, default="0:1:0.1", more=": start:stop:step (stop included) or a comma list"
@@ -76,6 +77,7 @@ def add_study_commands(sub) -> None:
         energy_weights=dict(type=A.weight_list, metavar="W[,W...]"),
         imitate=dict(default_text="none"),
         imitate_updates=dict(type=A.int_in(1, 10**9), default=None, default_text="none"),
+        imitate_smoothing=dict(type=A.float_in(0.0, 0.95, lo_open=False)),
     )
     sw.add_argument(
         "--pretrained",

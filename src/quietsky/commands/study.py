@@ -73,6 +73,7 @@ def sweep_from_args(ns) -> tuple[SweepConfig, ExecutorConfig]:
         energy_term=ns.energy_term,
         imitate=ns.imitate,
         imitate_updates=ns.imitate_updates or 0,
+        imitate_smoothing=ns.imitate_smoothing,
     )
     out = f"runs/sweep-{'pretrained' if ns.pretrained else ns.preset}"
     return cfg, ExecutorConfig.from_args(ns, out)

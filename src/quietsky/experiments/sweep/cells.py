@@ -233,7 +233,8 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
         extra.update(energy_weight=cell.energy, energy_term=cfg.energy_term)
     tcfg = make_train_config(
         rho, cfg.preset, cell.seed, cfg.env_preset, threads, scenario=cfg.scenario,
-        imitate=cfg.imitate, imitate_updates=cfg.imitate_updates, **extra,
+        imitate=cfg.imitate, imitate_updates=cfg.imitate_updates,
+        imitate_smoothing=cfg.imitate_smoothing, **extra,
     )  # fmt: skip
     if not done:
         run_training(

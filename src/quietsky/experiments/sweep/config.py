@@ -139,6 +139,8 @@ class SweepConfig:
     (quietsky.agent.ppo): layer-by-route, climb-avoid, always-climb or hold-lowest"""
     imitate_updates: int = 0
     """updates of imitation (with imitate)"""
+    imitate_smoothing: float = 0.1
+    """label smoothing of the imitation (the share of the target on the other valid commands)"""
 
     def __post_init__(self) -> None:
         from quietsky.agent.config import PPOConfig
@@ -192,7 +194,11 @@ class SweepConfig:
             raise SweepError(str(e)) from None
         self._check_energy()
         try:
-            PPOConfig(imitate=self.imitate, imitate_updates=self.imitate_updates)
+            PPOConfig(
+                imitate=self.imitate,
+                imitate_updates=self.imitate_updates,
+                imitate_smoothing=self.imitate_smoothing,
+            )
         except ConfigError as e:
             raise SweepError(str(e)) from None
         if len(self.rhos) * len(self.energy_weights) * self.seeds > MAX_SWEEP_CELLS:
