@@ -49,6 +49,20 @@ def gae(
     return adv, returns
 
 
+def mean_entropy(logp_all: torch.Tensor) -> torch.Tensor:
+    """Per-sample mean of the full categorical entropy (log-probabilities [B, n], -inf at
+    masked commands: they add nothing)."""
+    probs = logp_all.exp()
+    return -(probs * torch.where(probs > 0, logp_all, torch.zeros_like(logp_all))).sum(-1).mean()
+
+
+def value_term(values: torch.Tensor, returns: torch.Tensor, value_loss: str) -> torch.Tensor:
+    """The value loss: MSE (0.5 (V - R)^2) or Huber (delta 1), a per-sample mean."""
+    if value_loss == "huber":
+        return F.huber_loss(values, returns, delta=1.0)
+    return 0.5 * ((values - returns) ** 2).mean()
+
+
 def ppo_loss(
     logits: torch.Tensor,
     values: torch.Tensor,
@@ -74,12 +88,8 @@ def ppo_loss(
     pg = -torch.minimum(
         ratio * advantages, ratio.clamp(1.0 - clip_coef, 1.0 + clip_coef) * advantages
     ).mean()
-    probs = logp_all.exp()
-    entropy = -(probs * torch.where(probs > 0, logp_all, torch.zeros_like(logp_all))).sum(-1).mean()
-    if value_loss == "huber":
-        v = F.huber_loss(values, returns, delta=1.0)
-    else:
-        v = 0.5 * ((values - returns) ** 2).mean()
+    entropy = mean_entropy(logp_all)
+    v = value_term(values, returns, value_loss)
     loss = pg + vf_coef * v - ent_coef * entropy
     with torch.no_grad():
         stats = {
@@ -121,12 +131,8 @@ def imitation_loss(
         share = smoothing / (n_valid - 1).clamp(min=1).to(logits.dtype)
         taken = (1.0 - smoothing) * taken + share * others
     ce = -(taken * free).sum() / free.sum().clamp(min=1.0)
-    probs = logp_all.exp()
-    entropy = -(probs * torch.where(probs > 0, logp_all, torch.zeros_like(logp_all))).sum(-1).mean()
-    if value_loss == "huber":
-        v = F.huber_loss(values, returns, delta=1.0)
-    else:
-        v = 0.5 * ((values - returns) ** 2).mean()
+    entropy = mean_entropy(logp_all)
+    v = value_term(values, returns, value_loss)
     loss = ce + vf_coef * v
     with torch.no_grad():
         stats = {
