@@ -37,6 +37,14 @@ def tiny(scenario) -> SweepConfig:
     )
 
 
+def one_cell(scenario) -> SweepConfig:
+    """One trained cell of one update and one baseline, one episode each."""
+    return SweepConfig(
+        rhos=(0.0,), seeds=1, scenario=scenario, train_updates=1, eval_episodes=1,
+        baselines=("hold-lowest",),
+    )  # fmt: skip
+
+
 def check_outputs(out, cfg):
     res = SweepResults.load(out)
     policies = {(r["policy"], r["rho"], r["seed"]) for r in res.rows}
@@ -82,14 +90,7 @@ def test_tiny_sweep_ray(scenario, tmp_path):
 
 @pytest.mark.slow
 def test_sweep_directory_must_match(scenario, tmp_path):
-    cfg = SweepConfig(
-        rhos=(0.0,),
-        seeds=1,
-        scenario=scenario,
-        train_updates=1,
-        eval_episodes=1,
-        baselines=("hold-lowest",),
-    )
+    cfg = one_cell(scenario)
     run_sweep(cfg, tmp_path)
     with pytest.raises(SweepError, match="holds a different sweep"):
         run_sweep(dataclasses.replace(cfg, rhos=(0.5,)), tmp_path)
@@ -222,14 +223,7 @@ def test_rho_values_never_share_a_cell():
 
 
 def test_an_evaluation_of_another_checkpoint_is_redone(scenario, tmp_path):
-    cfg = SweepConfig(
-        rhos=(0.0,),
-        seeds=1,
-        scenario=scenario,
-        train_updates=1,
-        eval_episodes=1,
-        baselines=("hold-lowest",),
-    )
+    cfg = one_cell(scenario)
     run_sweep(cfg, tmp_path, workers=1)
     cell = tmp_path / "cells" / "rho0-seed0"
     before = (tmp_path / "results.csv").read_bytes()
@@ -341,14 +335,7 @@ def test_a_larger_budget_resumes_the_cells(scenario, tmp_path):
 
     from quietsky.agent.checkpoint import load_checkpoint
 
-    cfg = SweepConfig(
-        rhos=(0.0,),
-        seeds=1,
-        scenario=scenario,
-        train_updates=1,
-        eval_episodes=1,
-        baselines=("hold-lowest",),
-    )
+    cfg = one_cell(scenario)
     run_sweep(cfg, tmp_path)
     cell = tmp_path / "cells" / "rho0-seed0"
     assert json.loads((cell / "done.json").read_text())["updates"] == 1
