@@ -57,19 +57,15 @@ rho_input / rho_range / rho_values (rho-conditioned policies: each env's rho is 
 ownship feature; with a range (a list) each env draws its rho, uniformly from it, at every
 episode start, and the reward uses it; ``infos["episodes"]`` records it), obs_features
 (``base`` | ``rich``: heading, remaining route, distance to the next hub; per intruder bearing,
-closure rate, time to closest approach, crossing routes | ``rich-priority``: ``rich`` plus the
-intruder's right of way, who took off first), separation_term
+closure rate, time to closest approach, crossing routes | ``rich-priority``: plus the
+intruder's right of way | ``rich-plan``: plus the network's route-layer plan), separation_term
 (``count`` | ``risk``: straight-line predicted closest approach within 60 s below d_LOS |
 ``route-risk``: the same predicted along the routes), departure_jitter_s (each episode's
 departures moved by a uniform draw in [-J, J] s from its seed; 0: the scenario's schedule).
-Presets: ``ENV_PRESETS["default"]``, ``ENV_PRESETS["paper"]`` (K = 50, paper intruder filter,
-paper reward, paper timing: exactly the reference, never changed by the options beyond it),
-``"rich"`` (rich observations), ``"risk"`` (risk separation term), ``"rich-risk"`` (both),
-``"rich-route-risk"`` (rich observations, route-risk term), ``"rich-risk-priority"`` and
-``"rich-route-risk-priority"`` (``rich-risk`` and ``rich-route-risk`` with the right-of-way
-intruder feature), ``"rich-risk-plan"`` and ``"rich-route-risk-plan"`` (``rich-risk`` and
-``rich-route-risk`` with the network's route-layer plan in the ownship features),
-``"rich-risk-jitter"`` (``rich-risk`` on schedules jittered by 60 s).
+Presets (``ENV_PRESETS``, :mod:`quietsky.env.config`): ``default``, ``paper`` (K = 50, paper
+intruder filter, paper reward, paper timing: exactly the reference, never changed by the
+options beyond it), and combinations of the options above named after them (``rich-risk``:
+rich observations and the risk term; ``-jitter``: 60 s of departure jitter).
 
 **Determinism.** The scenario is deterministic; given the same actions the env produces the
 same outputs bit for bit. ``reset(seed)`` numbers episodes; with a rho range (list) or a
