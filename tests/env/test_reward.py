@@ -119,3 +119,41 @@ def test_route_risk_is_an_option_beyond_the_paper():
         obs, rew, *_ = env.step(np.full(obs.active.shape, 1))  # hold: conflicts at one layer
         total += float(rew.sum())
     assert total < 0.0  # the term penalises the predicted conflicts of hold-lowest
+
+
+def test_los_counts_are_the_aircraft_within_d_los_and_read_the_full_penalty():
+    """risk-los: n_los is every other airborne aircraft closer than d_LOS in 3-D (brute force
+    over the slots), and an aircraft in LOS reads R_sep = 1 where risk alone gives lambda n."""
+    from quietsky.compose import load_network
+    from quietsky.env.reward import Reward, los_counts
+    from quietsky.noise import npd_curve
+
+    net = load_network("south-austin")
+    sim = Simulator(net, 2, neighbour_radius_m=2500.0)
+    st = sim.state
+    climb = np.full((2, sim.max_aircraft), 2)  # always-climb: LOS at the top layer
+    low = net.layers_m[0] - 1e-6
+    want = np.zeros(st.airborne.shape, dtype=np.int64)
+    for _ in range(400):
+        sim.step(climb)
+        for e in range(2):
+            idx = np.flatnonzero(st.airborne[e])
+            p = np.stack([st.x_m[e, idx], st.y_m[e, idx], st.alt_m[e, idx]], axis=1)
+            d = np.linalg.norm(p[:, None] - p[None], axis=2)
+            close = (d < 150.0) & ~np.eye(idx.size, dtype=bool)
+            own = st.acted[e, idx] & (st.alt_m[e, idx] >= low)
+            want[e] = 0
+            want[e, idx] = np.where(own, close.sum(axis=1), 0)
+        if want.sum() >= 4:
+            break
+    assert want.sum() >= 4  # a state with aircraft in LOS was reached
+    pairs = pair_table(sim, 2500.0)
+    assert np.array_equal(los_counts(sim, pairs), want)
+    curve = npd_curve()
+    risk = Reward(net, 0.0, curve, separation="risk")(sim, pairs)
+    both = Reward(net, 0.0, curve, separation="risk-los")(sim, pairs)
+    assert np.array_equal(both.n_same, risk.n_same)
+    in_los = want > 0
+    assert np.all(both.separation[in_los] == 1.0) and np.all(both.total[in_los] == -1.0)
+    assert np.array_equal(both.separation[~in_los], risk.separation[~in_los])
+    assert (risk.separation[in_los] < 1.0).any()  # the term adds what risk alone does not see

@@ -343,7 +343,7 @@ def test_presets_load():
     assert set(ENV_PRESETS) == {
         "default", "paper", "rich", "risk", "rich-risk", "rich-route-risk",
         "rich-risk-priority", "rich-route-risk-priority", "rich-risk-plan",
-        "rich-route-risk-plan", "rich-risk-jitter",
+        "rich-route-risk-plan", "rich-risk-los-plan", "rich-risk-jitter",
     }  # fmt: skip
     assert ENV_PRESETS["rich-risk-jitter"].departure_jitter_s == 60.0
     paper = make(num_envs=1, preset="paper")

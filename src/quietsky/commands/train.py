@@ -49,7 +49,7 @@ class RunConfig:
     env_preset: str = "default"
     """env preset: default (corrected MDP), paper (the reference's), rich, risk, rich-risk,
     rich-route-risk, rich-risk-priority, rich-route-risk-priority, rich-risk-plan,
-    rich-route-risk-plan, rich-risk-jitter"""
+    rich-route-risk-plan, rich-risk-los-plan, rich-risk-jitter"""
     seed: int = 0
     """random seed: one seed gives one result"""
     snapshot_every: int | None = None

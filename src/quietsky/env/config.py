@@ -83,8 +83,8 @@ class EnvConfig:
     route, hubs, intruder bearing and closure; observation.py)"""
     separation_term: str = "count"
     """separation term of the reward: count (n_same, spec 5.3), risk (straight-line predicted
-    closest approach within 60 s below d_LOS) or route-risk (the same along the routes;
-    reward.py)"""
+    closest approach within 60 s below d_LOS), route-risk (the same along the routes) or
+    risk-los (risk, and an aircraft in LOS reads the full penalty; reward.py)"""
     rho_input: bool = False
     """rho-conditioned policies: the env's rho is an ownship feature"""
     rho_range: tuple[float, float] | None = None
@@ -239,6 +239,7 @@ ENV_PRESETS = {
     ),
     "rich-risk-plan": EnvConfig(obs_features="rich-plan", separation_term="risk"),
     "rich-route-risk-plan": EnvConfig(obs_features="rich-plan", separation_term="route-risk"),
+    "rich-risk-los-plan": EnvConfig(obs_features="rich-plan", separation_term="risk-los"),
     "rich-risk-jitter": EnvConfig(
         obs_features="rich", separation_term="risk", departure_jitter_s=JITTER_PRESET_S
     ),

@@ -66,7 +66,7 @@ from quietsky.metrics import paper_gate_ft
 from quietsky.units import M_TO_FT, PAPER_M_TO_FT
 
 REWARD_VARIANTS = ("default", "paper")
-SEPARATION_TERMS = ("count", "risk", "route-risk")
+SEPARATION_TERMS = ("count", "risk", "route-risk", "risk-los")
 ENERGY_TERMS = ("power", "per-climb")
 PER_CLIMB_PENALTY = 0.05  # the fixed penalty per climb of energy_term "per-climb"
 STEP_S = 4.0  # the decision interval every per-step reward term refers to (spec: 4 s)
@@ -232,6 +232,20 @@ def conflict_counts(
     return np.bincount(fi, minlength=E * A).reshape(E, A)
 
 
+def los_counts(sim, pairs: PairTable) -> np.ndarray:
+    """n_los [E, A]: other airborne aircraft closer than the LOS distance in 3-D (horizontal
+    distance and altitude difference at the decision time), for the aircraft that acted in the
+    last step and are at or above the lowest layer (the pairs a risk term examines)."""
+    st, net = sim.state, sim.net
+    E, A = st.airborne.shape
+    d_los = net.scenario.separation.los_distance_m
+    fi, fj = pairs.f_own, pairs.f_other
+    sel = pairs.d_m * pairs.d_m + pairs.dz_m * pairs.dz_m < d_los * d_los
+    sel &= st.acted.reshape(-1)[fi] & st.airborne.reshape(-1)[fj]
+    sel &= st.alt_m.reshape(-1)[fi] >= net.layers_m[0] - 1e-6
+    return np.bincount(fi[sel], minlength=E * A).reshape(E, A)
+
+
 def route_conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
     """n_risk [E, A] predicted along the routes: the pairs :func:`conflict_counts` examines
     whose positions, each aircraft flying on along its remaining route at its ground speed
@@ -318,13 +332,16 @@ class Reward:
             r_noise[:, :hi] = np.where(acted, self.layer_noise[st.layer[:, :hi]], 0.0)
             e, a = np.nonzero(acted & ~level)
             r_noise[e, a] = noise_term(alt[e, a], self.layers_ft, self.curve, self.variant)
-        if self.separation in ("risk", "route-risk"):
+        if self.separation in ("risk", "route-risk", "risk-los"):
             along = self.separation == "route-risk"
             n_same = conflict_counts(sim, pairs, self.vertical_threshold_m, along)
         else:
             n_same = same_layer_counts(sim, pairs, self.vertical_threshold_m, self.variant)
+        crowd = self.lam * n_same[:, :hi]
+        if self.separation == "risk-los":
+            crowd = crowd + los_counts(sim, pairs)[:, :hi]
         r_sep = np.zeros((E, A))
-        r_sep[:, :hi] = np.where(acted, np.minimum(self.lam * n_same[:, :hi], 1.0), 0.0)
+        r_sep[:, :hi] = np.where(acted, np.minimum(crowd, 1.0), 0.0)
         total = np.zeros((E, A), dtype=np.float32)
         w = self.rho if rho is None else np.asarray(rho, dtype=np.float64)[:, None]
         r_energy = np.zeros((E, A))

@@ -91,7 +91,8 @@ class SweepConfig:
     """PPO preset: fast or paper"""
     env_preset: str = "default"
     """env preset: default, paper, rich, risk, rich-risk, rich-route-risk, rich-risk-priority,
-    rich-route-risk-priority, rich-risk-plan, rich-route-risk-plan or rich-risk-jitter"""
+    rich-route-risk-priority, rich-risk-plan, rich-route-risk-plan, rich-risk-los-plan or
+    rich-risk-jitter"""
     scenario: str = "south-austin"
     """built-in name (south-austin, lakeside) or path to a scenario .toml"""
     train_updates: int = 250
