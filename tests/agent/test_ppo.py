@@ -15,6 +15,7 @@ from quietsky.agent.ppo import (
     make_train_config,
     ppo_loss,
 )
+from quietsky.errors import ConfigError
 
 
 def slow_gae(r, v, term, trunc, active, next_v, trunc_v, gamma, lam):
@@ -213,6 +214,39 @@ def test_budget():
         Budget(updates=0)
     b = Budget(updates=3, minutes=1.0)
     assert not b.spent(2, 100, 10.0) and b.spent(3, 100, 10.0) and b.spent(1, 1, 61.0)
+
+
+def test_select_by_front_keeps_the_best_selection_score(crossing_scenario, tmp_path):
+    """best.pt follows the evaluation key select_by names: here the return rises at every
+    evaluation while the selection score peaks at the second."""
+    import dataclasses
+
+    from quietsky.agent.checkpoint import load_checkpoint
+    from quietsky.agent.ppo import train
+
+    scores = {1: -0.5, 2: -0.1, 3: -0.3}
+
+    def evaluate(model, cfg, update):
+        return {"return_per_aircraft": float(update), "selection_score": scores[update]}
+
+    for select_by, want in (("return", 3), ("front", 2)):
+        cfg = make_train_config(
+            0.0, "fast", 0, threads=1, scenario=str(crossing_scenario), select_by=select_by
+        )
+        cfg = dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, eval_every=1))
+        res = train(cfg, tmp_path / select_by, Budget(updates=3), evaluate=evaluate)
+        assert res.best_update == want
+        assert load_checkpoint(tmp_path / select_by / "best.pt")["eval"]["update"] == want
+
+
+def test_select_by_is_checked():
+    from quietsky.agent.config import conditioned_env
+
+    with pytest.raises(ConfigError, match="select_by must be one of return, front"):
+        PPOConfig(select_by="los")
+    rho, extra = conditioned_env(rho_range=(0.0, 1.0))
+    with pytest.raises(ConfigError, match="a rho-conditioned policy is selected by return"):
+        make_train_config(rho, select_by="front", **extra)
 
 
 def test_best_checkpoint_ties_go_to_the_later_one():

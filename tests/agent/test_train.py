@@ -319,3 +319,25 @@ def test_imitation_config_errors():
         PPOConfig(imitate="layer-by-route", imitate_updates=-1)
     with pytest.raises(ConfigError, match="imitate_smoothing must be a number in"):
         PPOConfig(imitate="layer-by-route", imitate_updates=3, imitate_smoothing=1.0)
+
+
+def test_select_by_front_scores_every_evaluation(crossing_scenario, tmp_path):
+    """With select_by front every evaluation row carries its selection score: the front's
+    normalisation by the anchor baselines flown on the same evaluation episodes."""
+    import csv
+
+    from quietsky.experiments.front import selection_score
+    from quietsky.experiments.train import EVAL_SEED_OFFSET, selection_anchors
+
+    cfg = make_train_config(
+        0.0, "fast", 0, threads=1, scenario=str(crossing_scenario), select_by="front"
+    )
+    run_training(cfg, tmp_path / "r", Budget(updates=1))
+    with (tmp_path / "r" / "eval.csv").open() as fh:
+        (row,) = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(fh)]
+    net = build_network(load_scenario(str(crossing_scenario)))
+    anchors = selection_anchors(cfg, net, cfg.seed + EVAL_SEED_OFFSET)
+    assert anchors["hold-lowest"]["clean_los_events"] > 0  # the crossing has LOS at one layer
+    assert row["selection_score"] == pytest.approx(selection_score(row, anchors, 0.0))
+    best = load_checkpoint(tmp_path / "r" / "best.pt")
+    assert best["eval"]["selection_score"] == pytest.approx(row["selection_score"])

@@ -13,6 +13,7 @@ from quietsky.experiments.front import (
     hypervolume,
     non_dominated,
     normalise,
+    selection_score,
 )
 
 
@@ -42,6 +43,32 @@ def test_normalise_and_degenerate_anchors():
     assert xy.tolist() == [[0.0, 0.25], [1.0, 0.0]]
     with pytest.raises(ValueError, match="degenerate anchors"):
         normalise([[1.0, 1.0]], 5.0, 5.0, 10.0)
+
+
+def _m(clean_noise, clean_los, paper_noise, paper_los):
+    return {
+        "clean_median_noise_increase_db": clean_noise, "clean_los_events": clean_los,
+        "paper_median_noise_increase_db": paper_noise, "paper_los_events": paper_los,
+    }  # fmt: skip
+
+
+def test_selection_score_by_hand():
+    anchors = {
+        "always-climb": _m(1.4, 300.0, 20.0, 30.0),
+        "hold-lowest": _m(3.0, 400.0, 25.0, 40.0),
+    }
+    # clean: noise (2.2 - 1.4) / 1.6 = 0.5, LOS 100 / 400 = 0.25; paper: 0.5 and 10 / 40 = 0.25
+    m = _m(2.2, 100.0, 22.5, 10.0)
+    assert selection_score(m, anchors, 0.5) == pytest.approx(-(0.5 * 0.5 + 0.5 * 0.25))
+    assert selection_score(m, anchors, 0.0) == pytest.approx(-0.25)  # LOS alone
+    assert selection_score(m, anchors, 1.0) == pytest.approx(-0.5)  # noise alone
+    # at rho = 0 a paper LOS weighs 1/40, a clean one 1/400: fewer paper events win
+    assert selection_score(_m(2.0, 30.0, 24.0, 0.0), anchors, 0.0) > selection_score(
+        _m(2.0, 15.0, 24.0, 2.0), anchors, 0.0
+    )
+    flat = {"always-climb": _m(2.0, 0.0, 20.0, 0.0), "hold-lowest": _m(2.0, 0.0, 20.0, 0.0)}
+    # degenerate anchors: 0 LOS counts as 1 event, equal noise anchors leave noise out
+    assert selection_score(_m(5.0, 3.0, 30.0, 1.0), flat, 0.5) == pytest.approx(-0.5 * 2.0)
 
 
 def test_dominated_beyond_ci():

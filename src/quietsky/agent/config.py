@@ -16,6 +16,8 @@ NORM_ADV_SCOPES = ("minibatch", "env")
 VALUE_LOSSES = ("mse", "huber")
 #: rules a run can imitate first (PPOConfig.imitate): the baselines without randomness
 IMITATION_RULES = ("layer-by-route", "climb-avoid", "always-climb", "hold-lowest")
+#: what picks best.pt among the periodic evaluations, and the evaluation key it compares
+SELECTIONS = {"return": "return_per_aircraft", "front": "selection_score"}
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,7 @@ class PPOConfig:
         "value_loss": VALUE_LOSSES,
         "norm_adv_by": NORM_ADV_SCOPES,
         "imitate": IMITATION_RULES,
+        "select_by": tuple(SELECTIONS),
     }
 
     hidden: int = 64
@@ -116,6 +119,10 @@ class PPOConfig:
     imitate_smoothing: float = 0.1
     """label smoothing of the imitation: the share of the target spread over the other valid
     commands, so the policy PPO starts from still explores (0: plain cross-entropy)"""
+    select_by: str = "return"
+    """what picks best.pt among the evaluations: return (mean return per aircraft) or front
+    (the rho-weighted sum of the front's normalised noise and LOS, both protocols averaged:
+    quietsky.experiments.front.selection_score; one rho per run)"""
     eval_every: int = 10
     """updates between evaluations"""
     eval_episodes: int = 4
@@ -159,6 +166,10 @@ class PPOConfig:
         if bool(self.imitate) != (n > 0):
             raise ConfigError(
                 "imitate and imitate_updates go together: a rule and a number of updates > 0"
+            )
+        if self.select_by not in SELECTIONS:
+            raise ConfigError(
+                f"select_by must be one of {', '.join(SELECTIONS)}, got {self.select_by!r}"
             )
         if self.norm_adv_by not in NORM_ADV_SCOPES:
             raise ConfigError(
@@ -247,6 +258,7 @@ def make_train_config(
     imitate: str = "",
     imitate_updates: int = 0,
     imitate_smoothing: float | None = None,
+    select_by: str | None = None,
     **env_overrides,
 ) -> TrainConfig:
     """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``,
@@ -255,7 +267,8 @@ def make_train_config(
     conditioned policy (None: :func:`default_knots`; ``()``: one head); ``anneal_lr`` decays the
     learning rate linearly to 0 over an updates budget; ``imitate`` a rule the first
     ``imitate_updates`` updates copy, with label smoothing ``imitate_smoothing`` (None: the
-    preset's)."""
+    preset's); ``select_by`` what picks ``best.pt`` (None: the preset's; ``front`` needs one
+    rho, not a conditioned env)."""
     if preset not in PPO_PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
     if env_preset not in ENV_PRESETS:
@@ -281,6 +294,13 @@ def make_train_config(
         ppo = dataclasses.replace(ppo, imitate=imitate, imitate_updates=imitate_updates)
     if imitate_smoothing is not None:
         ppo = dataclasses.replace(ppo, imitate_smoothing=float(imitate_smoothing))
+    if select_by is not None:
+        ppo = dataclasses.replace(ppo, select_by=select_by)
+    if ppo.select_by == "front" and env.rho_choices is not None:
+        raise ConfigError(
+            "select_by 'front' keeps the best point of one rho; a rho-conditioned policy is "
+            "selected by return"
+        )
     return TrainConfig(env, ppo, seed)
 
 

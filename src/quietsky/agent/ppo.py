@@ -31,8 +31,10 @@ Implementation details (numbered, as CleanRL documents its PPO):
     :func:`~quietsky.agent.losses.imitation_loss`); PPO then starts from a policy that flies
     like the rule, with a value function of its own returns.
 11. Model selection: a periodic evaluation on held-out episode seeds (greedy by default) picks
-    ``best.pt`` by mean return per aircraft, not a noisy training mean (spec 9.21); a tie goes
-    to the later checkpoint (:func:`improves`).
+    ``best.pt`` by mean return per aircraft, not a noisy training mean (spec 9.21), or with
+    ``select_by="front"`` by the evaluation's ``selection_score`` (the study's own objectives,
+    :func:`quietsky.experiments.front.selection_score`); a tie goes to the later checkpoint
+    (:func:`improves`).
 12. ``last.pt`` holds everything (model, optimizer, RNG states, the envs' full state, progress),
     written atomically every ``checkpoint_every`` updates, so ``--resume`` after any
     interruption, SIGKILL included, continues exactly where the checkpoint left off.
@@ -65,6 +67,7 @@ from quietsky.agent.checkpoint import (
 )
 from quietsky.agent.config import (
     PPO_PRESETS,
+    SELECTIONS,
     Budget,
     PPOConfig,
     TrainConfig,
@@ -142,7 +145,7 @@ class Progress:
     env_steps: int = 0
     transitions: int = 0
     seconds: float = 0.0
-    best_eval_return: float = -math.inf
+    best_eval_return: float = -math.inf  # the best evaluation's selection value (select_by)
     best_update: int = -1
     episodes: int = 0
 
@@ -320,8 +323,9 @@ def train(
                     },
                     prog.env_steps,
                 )
-            if improves(ev["return_per_aircraft"], prog.best_eval_return):
-                prog.best_eval_return = ev["return_per_aircraft"]
+            chosen = ev[SELECTIONS[ppo.select_by]]
+            if improves(chosen, prog.best_eval_return):
+                prog.best_eval_return = chosen
                 prog.best_update = prog.update
                 save_checkpoint(
                     out / "best.pt",

@@ -157,6 +157,7 @@ def add_train_command(sub) -> None:
             "imitate": "--imitate",
             "imitate_updates": "--imitate-updates",
             "imitate_smoothing": "--imitate-smoothing",
+            "select_by": "--select-by",
         },
         norm_adv_by=dict(
             default=None,

@@ -62,6 +62,7 @@ def add_study_commands(sub) -> None:
             "imitate": "--imitate",
             "imitate_updates": "--imitate-updates",
             "imitate_smoothing": "--imitate-smoothing",
+            "select_by": "--select-by",
         },
         rhos=dict(
             type=None, default="0:1:0.1", more=": start:stop:step (stop included) or a comma list"

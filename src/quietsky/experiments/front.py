@@ -10,6 +10,8 @@ Pure functions over policy summaries, both objectives minimised:
   point (1, 1), i.e. ``hold-lowest``; points beyond the reference add nothing.
 * :func:`dominated_beyond_ci`: whether one policy beats another on both objectives by more than
   their 95 % confidence intervals (``a.mean + a.ci95 < b.mean - b.ci95`` on each objective).
+* :func:`selection_score`: one policy's place on a rho's scalarisation of the normalised
+  objectives (what ``select_by="front"`` keeps ``best.pt`` by).
 * :func:`front_report`: the fronts of the learned policies, the baselines and their union, per
   protocol, from sweep rows (:class:`quietsky.experiments.sweep.SweepResults`).
 """
@@ -77,6 +79,26 @@ def hypervolume(xy: np.ndarray, ref: tuple[float, float] = (1.0, 1.0)) -> float:
             area += (rx - x) * (y_prev - y)
             y_prev = y
     return float(area)
+
+
+def selection_score(metrics: dict, anchors: dict[str, dict], rho: float) -> float:
+    """``-(rho * noise + (1 - rho) * LOS)`` with both objectives normalised as the fronts are
+    (:func:`normalise`: noise from ``always-climb`` to ``hold-lowest``, LOS from 0 to
+    ``hold-lowest``), averaged over the two protocols; higher is better.
+
+    ``metrics`` and each of ``anchors[name]`` hold ``{protocol}_median_noise_increase_db`` and
+    ``{protocol}_los_events`` (an evaluation's means; the anchors measured on the same
+    episodes). On a network where an anchor is degenerate the term stays defined: a
+    ``hold-lowest`` with 0 LOS counts as 1 event, equal noise anchors leave the noise out.
+    """
+    total = 0.0
+    for p in PROTOCOLS:
+        nk, lk = f"{p}_median_noise_increase_db", f"{p}_los_events"
+        lo, hi = anchors[NOISE_ANCHORS[0]][nk], anchors[NOISE_ANCHORS[1]][nk]
+        noise = (metrics[nk] - lo) / (hi - lo) if hi > lo else 0.0
+        los = metrics[lk] / max(anchors[LOS_ANCHOR][lk], 1.0)
+        total += rho * noise + (1.0 - rho) * los
+    return -total / len(PROTOCOLS)
 
 
 def dominated_beyond_ci(a: Point, b: Point) -> bool:

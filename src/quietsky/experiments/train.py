@@ -8,7 +8,8 @@ A run directory holds::
     eval.csv             one row per evaluation (held-out seeds, both metric protocols)
     tb/                  TensorBoard event files of the same scalars
     last.pt              resumable checkpoint (every ``checkpoint_every`` updates)
-    best.pt              the policy with the best evaluation return per aircraft so far
+    best.pt              the policy with the best evaluation so far (return per aircraft, or
+                         with select_by "front" the selection score, also in eval.csv)
     learning_curve.png   evaluation return, LOS and top-layer fraction against env steps
 """
 
@@ -25,9 +26,11 @@ from quietsky.agent.ppo import Budget, TrainConfig, TrainResult, train
 from quietsky.agent.threads import torch_threads
 from quietsky.compose import load_network, run_episodes
 from quietsky.env.vector import check_horizon
+from quietsky.experiments.front import NOISE_ANCHORS, selection_score
 from quietsky.experiments.results import manifest
 from quietsky.io import atomic_write_csv, atomic_write_json
 from quietsky.lock import DirLock
+from quietsky.policies import make_baseline
 
 EVAL_SEED_OFFSET = 1_000_003  # evaluation episodes use seeds no training run uses
 EVAL_KEYS = (
@@ -55,6 +58,20 @@ def evaluate_model(
         recs = run_episodes(net, policy, episodes, seed=seed, num_envs=episodes, env_config=cfg.env)
     model.train()
     return {k: float(np.mean([r.scalars[k] for r in recs])) for k in EVAL_KEYS}
+
+
+def selection_anchors(cfg: TrainConfig, net, seed: int) -> dict[str, dict]:
+    """The front's anchor baselines (``always-climb``, ``hold-lowest``) on the evaluation
+    episodes of a run (its env, ``eval_episodes`` episodes from ``seed``): the normalisation
+    of ``select_by="front"``. Rules without randomness: the same numbers at every resume."""
+    out = {}
+    for name in NOISE_ANCHORS:
+        recs = run_episodes(
+            net, make_baseline(name, net), cfg.ppo.eval_episodes, seed=seed,
+            num_envs=cfg.ppo.eval_episodes, env_config=cfg.env,
+        )  # fmt: skip
+        out[name] = {k: float(np.mean([r.scalars[k] for r in recs])) for k in EVAL_KEYS}
+    return out
 
 
 class RunLogger:
@@ -257,10 +274,14 @@ def _run_training(
     logger = RunLogger(out, start_update, start_step)
     ppo = cfg.ppo
 
+    eval_seed = cfg.seed + EVAL_SEED_OFFSET
+    anchors = selection_anchors(cfg, net, eval_seed) if ppo.select_by == "front" else None
+
     def evaluate(model, cfg_, update):
-        return evaluate_model(
-            model, cfg_, ppo.eval_episodes, ppo.eval_greedy, cfg_.seed + EVAL_SEED_OFFSET, net
-        )
+        ev = evaluate_model(model, cfg_, ppo.eval_episodes, ppo.eval_greedy, eval_seed, net)
+        if anchors is not None:
+            ev["selection_score"] = selection_score(ev, anchors, cfg_.env.rho)
+        return ev
 
     try:
         result = train(

@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from quietsky.agent.config import IMITATION_RULES
+from quietsky.agent.config import IMITATION_RULES, SELECTIONS
 from quietsky.env.reward import ENERGY_TERMS
 from quietsky.errors import DataError, QuietskyError
 from quietsky.io import read_json_file
@@ -81,6 +81,7 @@ class SweepConfig:
         "source": SOURCES,
         "energy_term": ENERGY_TERMS,
         "imitate": IMITATION_RULES,
+        "select_by": tuple(SELECTIONS),
     }
 
     rhos: tuple[float, ...]
@@ -142,6 +143,10 @@ class SweepConfig:
     """updates of imitation (with imitate)"""
     imitate_smoothing: float = 0.1
     """label smoothing of the imitation (the share of the target on the other valid commands)"""
+    select_by: str = "return"
+    """what picks each per-rho cell's best.pt: return, or front (its rho's weighting of the
+    front's normalised noise and LOS, both protocols; quietsky.agent.config.PPOConfig);
+    conditioned cells are selected by return"""
 
     def __post_init__(self) -> None:
         from quietsky.agent.config import PPOConfig
@@ -199,6 +204,7 @@ class SweepConfig:
                 imitate=self.imitate,
                 imitate_updates=self.imitate_updates,
                 imitate_smoothing=self.imitate_smoothing,
+                select_by=self.select_by,
             )
         except ConfigError as e:
             raise SweepError(str(e)) from None
