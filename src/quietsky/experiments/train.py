@@ -57,6 +57,11 @@ def evaluate_model(
     with torch_threads():  # the trainer's own thread count is back afterwards
         recs = run_episodes(net, policy, episodes, seed=seed, num_envs=episodes, env_config=cfg.env)
     model.train()
+    return _mean_scalars(recs)
+
+
+def _mean_scalars(recs) -> dict:
+    """The evaluation keys' means over episode records."""
     return {k: float(np.mean([r.scalars[k] for r in recs])) for k in EVAL_KEYS}
 
 
@@ -70,7 +75,7 @@ def selection_anchors(cfg: TrainConfig, net, seed: int) -> dict[str, dict]:
             net, make_baseline(name, net), cfg.ppo.eval_episodes, seed=seed,
             num_envs=cfg.ppo.eval_episodes, env_config=cfg.env,
         )  # fmt: skip
-        out[name] = {k: float(np.mean([r.scalars[k] for r in recs])) for k in EVAL_KEYS}
+        out[name] = _mean_scalars(recs)
     return out
 
 
