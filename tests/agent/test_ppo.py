@@ -247,6 +247,8 @@ def test_select_by_is_checked():
     rho, extra = conditioned_env(rho_range=(0.0, 1.0))
     with pytest.raises(ConfigError, match="a rho-conditioned policy is selected by return"):
         make_train_config(rho, select_by="front", **extra)
+    with pytest.raises(ConfigError, match=r"eval_jitter_s must be a number in \[0, 3600\] s"):
+        PPOConfig(eval_jitter_s=-1.0)
 
 
 def test_best_checkpoint_ties_go_to_the_later_one():

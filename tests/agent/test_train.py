@@ -341,3 +341,20 @@ def test_select_by_front_scores_every_evaluation(crossing_scenario, tmp_path):
     assert row["selection_score"] == pytest.approx(selection_score(row, anchors, 0.0))
     best = load_checkpoint(tmp_path / "r" / "best.pt")
     assert best["eval"]["selection_score"] == pytest.approx(row["selection_score"])
+
+
+def test_evaluations_can_fly_jittered_schedules(crossing_scenario):
+    """eval_jitter_s moves only the evaluation episodes' departures: the training env and the
+    rest of the configuration are the run's."""
+    import dataclasses
+
+    from quietsky.experiments.train import evaluation_config
+
+    cfg = make_train_config(0.0, "fast", 0, threads=1, scenario=str(crossing_scenario))
+    assert evaluation_config(cfg) is cfg
+    jit = make_train_config(
+        0.0, "fast", 0, threads=1, scenario=str(crossing_scenario), eval_jitter_s=60.0
+    )
+    ev = evaluation_config(jit)
+    assert jit.env.departure_jitter_s == 0.0 and ev.env.departure_jitter_s == 60.0
+    assert dataclasses.replace(ev.env, departure_jitter_s=0.0) == cfg.env and ev.ppo == jit.ppo

@@ -129,6 +129,9 @@ class PPOConfig:
     """episodes of each evaluation"""
     eval_greedy: bool = True
     """evaluations fly the most likely valid command instead of a sample"""
+    eval_jitter_s: float = 0.0
+    """departure jitter (s) of the evaluation episodes (EnvConfig.departure_jitter_s), so
+    best.pt is chosen on schedules the study does not report; 0: the run's own env"""
     checkpoint_every: int = 5
     """updates between last.pt checkpoints"""
     num_threads: int = 2
@@ -160,6 +163,9 @@ class PPOConfig:
         n = self.imitate_updates
         if isinstance(n, bool) or not isinstance(n, int) or n < 0:
             raise ConfigError(f"imitate_updates must be an integer >= 0, got {n!r}")
+        jt = self.eval_jitter_s
+        if isinstance(jt, bool) or not isinstance(jt, (int, float)) or not 0.0 <= jt <= 3600.0:
+            raise ConfigError(f"eval_jitter_s must be a number in [0, 3600] s, got {jt!r}")
         sm = self.imitate_smoothing
         if isinstance(sm, bool) or not isinstance(sm, (int, float)) or not 0.0 <= sm < 1.0:
             raise ConfigError(f"imitate_smoothing must be a number in [0, 1), got {sm!r}")
@@ -259,6 +265,7 @@ def make_train_config(
     imitate_updates: int = 0,
     imitate_smoothing: float | None = None,
     select_by: str | None = None,
+    eval_jitter_s: float | None = None,
     **env_overrides,
 ) -> TrainConfig:
     """A preset's configuration for ``rho``; ``threads`` overrides its ``num_threads``,
@@ -268,7 +275,8 @@ def make_train_config(
     learning rate linearly to 0 over an updates budget; ``imitate`` a rule the first
     ``imitate_updates`` updates copy, with label smoothing ``imitate_smoothing`` (None: the
     preset's); ``select_by`` what picks ``best.pt`` (None: the preset's; ``front`` needs one
-    rho, not a conditioned env)."""
+    rho, not a conditioned env); ``eval_jitter_s`` the evaluation episodes' departure jitter
+    (None: the preset's, 0)."""
     if preset not in PPO_PRESETS:
         raise ConfigError(f"unknown preset {preset!r}; expected one of {', '.join(PPO_PRESETS)}")
     if env_preset not in ENV_PRESETS:
@@ -296,6 +304,8 @@ def make_train_config(
         ppo = dataclasses.replace(ppo, imitate_smoothing=float(imitate_smoothing))
     if select_by is not None:
         ppo = dataclasses.replace(ppo, select_by=select_by)
+    if eval_jitter_s is not None:
+        ppo = dataclasses.replace(ppo, eval_jitter_s=float(eval_jitter_s))
     if ppo.select_by == "front" and env.rho_choices is not None:
         raise ConfigError(
             "select_by 'front' keeps the best point of one rho; a rho-conditioned policy is "

@@ -158,6 +158,7 @@ def add_train_command(sub) -> None:
             "imitate_updates": "--imitate-updates",
             "imitate_smoothing": "--imitate-smoothing",
             "select_by": "--select-by",
+            "eval_jitter_s": "--eval-jitter",
         },
         norm_adv_by=dict(
             default=None,
@@ -172,6 +173,7 @@ def add_train_command(sub) -> None:
         imitate=dict(default_text="none"),
         imitate_updates=dict(type=A.int_in(1, 10**9), default=None, default_text="none"),
         imitate_smoothing=dict(type=A.float_in(0.0, 0.95, lo_open=False)),
+        eval_jitter_s=dict(type=A.float_in(0.0, 3600.0, lo_open=False), metavar="S"),
     )
     add_fields(tr, RunConfig, ["env_preset"])
     add_fields(

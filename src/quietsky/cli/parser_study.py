@@ -63,6 +63,7 @@ def add_study_commands(sub) -> None:
             "imitate_updates": "--imitate-updates",
             "imitate_smoothing": "--imitate-smoothing",
             "select_by": "--select-by",
+            "eval_jitter_s": "--eval-jitter",
         },
         rhos=dict(
             type=None, default="0:1:0.1", more=": start:stop:step (stop included) or a comma list"
@@ -79,6 +80,7 @@ def add_study_commands(sub) -> None:
         imitate=dict(default_text="none"),
         imitate_updates=dict(type=A.int_in(1, 10**9), default=None, default_text="none"),
         imitate_smoothing=dict(type=A.float_in(0.0, 0.95, lo_open=False)),
+        eval_jitter_s=dict(type=A.float_in(0.0, 3600.0, lo_open=False), metavar="S"),
     )
     sw.add_argument(
         "--pretrained",

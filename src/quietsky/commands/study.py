@@ -75,6 +75,7 @@ def sweep_from_args(ns) -> tuple[SweepConfig, ExecutorConfig]:
         imitate_updates=ns.imitate_updates or 0,
         imitate_smoothing=ns.imitate_smoothing,
         select_by=ns.select_by,
+        eval_jitter_s=ns.eval_jitter,
     )
     out = f"runs/sweep-{'pretrained' if ns.pretrained else ns.preset}"
     return cfg, ExecutorConfig.from_args(ns, out)

@@ -104,7 +104,8 @@ class RunConfig:
             rho, ns.preset, ns.seed, ns.env_preset, ns.threads, scenario=ns.scenario,
             norm_adv_by=ns.adv_norm, rho_knots=ns.rho_knots, anneal_lr=ns.anneal_lr,
             imitate=ns.imitate, imitate_updates=ns.imitate_updates or 0,
-            imitate_smoothing=ns.imitate_smoothing, select_by=ns.select_by, **extra,
+            imitate_smoothing=ns.imitate_smoothing, select_by=ns.select_by,
+            eval_jitter_s=ns.eval_jitter, **extra,
         )  # fmt: skip
         given = ns.updates is not None or ns.steps is not None or ns.minutes is not None
         budget = Budget(

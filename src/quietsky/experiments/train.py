@@ -16,6 +16,7 @@ A run directory holds::
 from __future__ import annotations
 
 import csv
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -63,6 +64,15 @@ def evaluate_model(
 def _mean_scalars(recs) -> dict:
     """The evaluation keys' means over episode records."""
     return {k: float(np.mean([r.scalars[k] for r in recs])) for k in EVAL_KEYS}
+
+
+def evaluation_config(cfg: TrainConfig) -> TrainConfig:
+    """The configuration the periodic evaluation flies: the run's, with the evaluation
+    episodes' departure jitter when ``eval_jitter_s`` asks for one."""
+    jitter = cfg.ppo.eval_jitter_s
+    if not jitter:
+        return cfg
+    return dataclasses.replace(cfg, env=cfg.env.with_(departure_jitter_s=jitter))
 
 
 def selection_anchors(cfg: TrainConfig, net, seed: int) -> dict[str, dict]:
@@ -280,10 +290,13 @@ def _run_training(
     ppo = cfg.ppo
 
     eval_seed = cfg.seed + EVAL_SEED_OFFSET
-    anchors = selection_anchors(cfg, net, eval_seed) if ppo.select_by == "front" else None
+    eval_cfg = evaluation_config(cfg)
+    anchors = selection_anchors(eval_cfg, net, eval_seed) if ppo.select_by == "front" else None
 
     def evaluate(model, cfg_, update):
-        ev = evaluate_model(model, cfg_, ppo.eval_episodes, ppo.eval_greedy, eval_seed, net)
+        ev = evaluate_model(
+            model, evaluation_config(cfg_), ppo.eval_episodes, ppo.eval_greedy, eval_seed, net
+        )
         if anchors is not None:
             ev["selection_score"] = selection_score(ev, anchors, cfg_.env.rho)
         return ev

@@ -235,7 +235,8 @@ def _train_cell(cell, cfg, run_dir: Path, threads: int, allow_scenario_change: b
         rho, cfg.preset, cell.seed, cfg.env_preset, threads, scenario=cfg.scenario,
         imitate=cfg.imitate, imitate_updates=cfg.imitate_updates,
         imitate_smoothing=cfg.imitate_smoothing,
-        select_by=cfg.select_by if cell.kind != "conditioned" else None, **extra,
+        select_by=cfg.select_by if cell.kind != "conditioned" else None,
+        eval_jitter_s=cfg.eval_jitter_s, **extra,
     )  # fmt: skip
     if not done:
         run_training(

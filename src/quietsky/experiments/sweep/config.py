@@ -147,6 +147,9 @@ class SweepConfig:
     """what picks each per-rho cell's best.pt: return, or front (its rho's weighting of the
     front's normalised noise and LOS, both protocols; quietsky.agent.config.PPOConfig);
     conditioned cells are selected by return"""
+    eval_jitter_s: float = 0.0
+    """departure jitter (s) of every trained cell's in-training evaluation episodes, the ones
+    that pick best.pt (0: the cell's own env; the sweep's own evaluation is unchanged)"""
 
     def __post_init__(self) -> None:
         from quietsky.agent.config import PPOConfig
@@ -205,6 +208,7 @@ class SweepConfig:
                 imitate_updates=self.imitate_updates,
                 imitate_smoothing=self.imitate_smoothing,
                 select_by=self.select_by,
+                eval_jitter_s=self.eval_jitter_s,
             )
         except ConfigError as e:
             raise SweepError(str(e)) from None
