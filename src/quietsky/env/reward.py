@@ -165,13 +165,19 @@ def _risk_candidates(sim, pairs: PairTable, vertical_threshold_m: float):
     """(own, other) flat indices of the pairs a risk term examines: the other airborne, within
     the communication distance and the vertical threshold, the ownship acted in the last step
     and is at or above the lowest layer."""
-    st, net = sim.state, sim.net
-    sep = net.scenario.separation
-    fi, fj = pairs.f_own, pairs.f_other
+    sep = sim.net.scenario.separation
     sel = (pairs.d_m < sep.communication_distance_m) & (np.abs(pairs.dz_m) < vertical_threshold_m)
-    sel &= st.acted.reshape(-1)[fi] & st.airborne.reshape(-1)[fj]
-    sel &= st.alt_m.reshape(-1)[fi] >= net.layers_m[0] - 1e-6
-    return fi[sel], fj[sel]
+    sel &= _examined(sim, pairs)
+    return pairs.f_own[sel], pairs.f_other[sel]
+
+
+def _examined(sim, pairs: PairTable) -> np.ndarray:
+    """[P] bool: the ownship acted in the last step and is at or above the lowest layer, the
+    other is airborne (the pairs the risk and LOS terms look at)."""
+    st = sim.state
+    fi, fj = pairs.f_own, pairs.f_other
+    sel = st.acted.reshape(-1)[fi] & st.airborne.reshape(-1)[fj]
+    return sel & (st.alt_m.reshape(-1)[fi] >= sim.net.layers_m[0] - 1e-6)
 
 
 def predicted_conflicts(
@@ -236,14 +242,11 @@ def los_counts(sim, pairs: PairTable) -> np.ndarray:
     """n_los [E, A]: other airborne aircraft closer than the LOS distance in 3-D (horizontal
     distance and altitude difference at the decision time), for the aircraft that acted in the
     last step and are at or above the lowest layer (the pairs a risk term examines)."""
-    st, net = sim.state, sim.net
-    E, A = st.airborne.shape
-    d_los = net.scenario.separation.los_distance_m
-    fi, fj = pairs.f_own, pairs.f_other
+    E, A = sim.state.airborne.shape
+    d_los = sim.net.scenario.separation.los_distance_m
     sel = pairs.d_m * pairs.d_m + pairs.dz_m * pairs.dz_m < d_los * d_los
-    sel &= st.acted.reshape(-1)[fi] & st.airborne.reshape(-1)[fj]
-    sel &= st.alt_m.reshape(-1)[fi] >= net.layers_m[0] - 1e-6
-    return np.bincount(fi[sel], minlength=E * A).reshape(E, A)
+    sel &= _examined(sim, pairs)
+    return np.bincount(pairs.f_own[sel], minlength=E * A).reshape(E, A)
 
 
 def route_conflict_counts(sim, pairs: PairTable, vertical_threshold_m: float) -> np.ndarray:
