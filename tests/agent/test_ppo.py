@@ -256,3 +256,12 @@ def test_best_checkpoint_ties_go_to_the_later_one():
     assert improves(-20.72, -20.72)  # a plateaued greedy evaluation keeps the newer weights
     assert not improves(-21.0, -20.0)
     assert improves(-1e9, -float("inf"))  # the first evaluation always becomes best
+
+
+def test_progress_reads_the_best_value_of_checkpoints_before_its_rename():
+    from quietsky.agent.ppo import Progress
+
+    old = {"update": 7, "best_eval_return": -0.5, "best_update": 5}
+    p = Progress.from_dict(old)
+    assert (p.best_eval_value, p.best_update, p.update) == (-0.5, 5, 7)
+    assert Progress.from_dict(p.to_dict()) == p and "best_eval_return" not in p.to_dict()

@@ -145,7 +145,7 @@ class Progress:
     env_steps: int = 0
     transitions: int = 0
     seconds: float = 0.0
-    best_eval_return: float = -math.inf  # the best evaluation's selection value (select_by)
+    best_eval_value: float = -math.inf  # the best evaluation's SELECTIONS[select_by] value
     best_update: int = -1
     episodes: int = 0
 
@@ -154,6 +154,8 @@ class Progress:
 
     @classmethod
     def from_dict(cls, d: dict) -> Progress:
+        if "best_eval_return" in d and "best_eval_value" not in d:  # checkpoints before 0.3
+            d = {**d, "best_eval_value": d["best_eval_return"]}
         return cls(**{f.name: d[f.name] for f in dataclasses.fields(cls) if f.name in d})
 
 
@@ -164,7 +166,7 @@ class TrainResult:
     env_steps: int
     transitions: int
     seconds: float
-    best_eval_return: float
+    best_eval_value: float  # of the evaluation column SELECTIONS[select_by]
     best_update: int
     history: list[dict]
     evals: list[dict]
@@ -324,8 +326,8 @@ def train(
                     prog.env_steps,
                 )
             chosen = ev[SELECTIONS[ppo.select_by]]
-            if improves(chosen, prog.best_eval_return):
-                prog.best_eval_return = chosen
+            if improves(chosen, prog.best_eval_value):
+                prog.best_eval_value = chosen
                 prog.best_update = prog.update
                 save_checkpoint(
                     out / "best.pt",
@@ -367,7 +369,7 @@ def train(
         prog.env_steps,
         prog.transitions,
         prog.seconds,
-        prog.best_eval_return,
+        prog.best_eval_value,
         prog.best_update,
         history,
         evals,

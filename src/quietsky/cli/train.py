@@ -93,9 +93,10 @@ def _report(run: RunConfig, res) -> None:
             f"clean median noise {ev['clean_median_noise_increase_db']:.2f} dB, top-layer "
             f"{ev['clean_top_layer_fraction']:.3f}"
         )
+        what = "return/aircraft" if ppo.select_by == "return" else "selection score"
         print(
-            f"best evaluation at update {res.best_update}: return/aircraft "
-            f"{res.best_eval_return:.2f} -> {out / 'best.pt'}"
+            f"best evaluation at update {res.best_update}: {what} "
+            f"{res.best_eval_value:.2f} -> {out / 'best.pt'}"
         )
     print(
         f"run directory: {out}/ (last.pt, best.pt, progress.csv, eval.csv, tb/, learning_curve.png)"

@@ -64,6 +64,10 @@ def export_pretrained(
     }
     if cfg.conditioned:
         index["conditioned"] = _ship_conditioned_cell(src, cfg, seed, out, command)
+    else:  # a per-rho sweep: the shipped conditioned policy (its own recipe) stays
+        kept = _existing_index(out, cfg, seed, command).get("conditioned")
+        if kept is not None:
+            index["conditioned"] = kept
     atomic_write_json(out / "index.json", index)
     return index
 
@@ -74,10 +78,19 @@ def _recipe(cfg: SweepConfig, seed: int, command: str) -> dict:
         "command": command,
         "sweep": cfg.to_dict(),
         "seed": seed,
-        "selection": "best.pt: best periodic evaluation (greedy, held-out seeds) "
-        "by return per aircraft",
+        "selection": _selection(cfg),
         "evaluation": f"{cfg.eval_episodes} episodes from seed {cfg.eval_seed}",
     }
+
+
+def _selection(cfg: SweepConfig) -> str:
+    """How the sweep's cells kept their ``best.pt`` (``SweepConfig.select_by``)."""
+    text = "best.pt: best periodic evaluation (greedy, held-out seeds) by "
+    if cfg.select_by == "front" and not cfg.conditioned_only:
+        per_rho = "the selection score (rho-weighted normalised noise and LOS, both protocols)"
+        cond = "; conditioned cells by return per aircraft" if cfg.conditioned else ""
+        return text + per_rho + cond
+    return text + "return per aircraft"
 
 
 def _existing_index(out: Path, cfg: SweepConfig, seed: int, command: str) -> dict:
