@@ -1,7 +1,8 @@
 """A digest of South Austin outputs, to show a change leaves them bit-identical.
 
-Runs 7 policies (the 5 baselines and two shipped learned policies) in both env presets, 2
-episodes each (seed 7), and hashes every episode scalar (``repr``, so bit-exact) and zone table.
+Runs 7 policies (the 5 baselines and two shipped learned policies) in both env presets' timings,
+2 episodes each (seed 7), and hashes every episode scalar (``repr``, so bit-exact) and zone
+table. A learned policy flies its own env (its observations and reward) in the preset's timing.
 Run it on two versions (``git worktree``) and compare the printed digests.
 """
 
@@ -12,7 +13,7 @@ import json
 
 import torch
 
-from quietsky.compose import resolve_policy, run_episodes
+from quietsky.compose import resolve_policy, resolve_run, run_episodes
 from quietsky.env.vector import ENV_PRESETS
 from quietsky.network import build_network
 from quietsky.scenario import load_scenario
@@ -35,7 +36,11 @@ def main() -> None:
     for preset in ("default", "paper"):
         cfg = ENV_PRESETS[preset].with_(scenario="south-austin", rho=0.5)
         for p in POLICIES:
-            for r in run_episodes(net, resolve_policy(p, net), 2, 7, 2, cfg):
+            policy, env_cfg = resolve_policy(p, net), cfg
+            if p.startswith("pretrained:"):
+                run = resolve_run(p, scenario="south-austin", timing=cfg.timing, rho=0.5)
+                policy, env_cfg = run.policy, run.env_config
+            for r in run_episodes(net, policy, 2, 7, 2, env_cfg):
                 h.update(json.dumps({k: repr(v) for k, v in r.scalars.items()}).encode())
                 h.update(json.dumps(r.zones, sort_keys=True, default=repr).encode())
     print(f"south-austin outputs sha256 {h.hexdigest()}")

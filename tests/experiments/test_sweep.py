@@ -266,14 +266,14 @@ def test_re_recording_the_shipped_evaluations(scenario, tmp_path):
     from quietsky.errors import ConfigError
     from quietsky.experiments.pretrained import PRETRAINED_DIR, export_pretrained
 
+    index = json.loads((PRETRAINED_DIR / "index.json").read_text())
     cfg = SweepConfig(
         rhos=(0.5,), seeds=1, scenario=scenario, eval_episodes=2, source="pretrained",
-        baselines=(),
+        baselines=(), env_preset=index["recipe"]["sweep"]["env_preset"],
     )  # fmt: skip
     run_sweep(cfg, tmp_path / "sweep", backend="local", workers=1)
     dest = tmp_path / "shipped"
     dest.mkdir()
-    index = json.loads((PRETRAINED_DIR / "index.json").read_text())
     index["policies"] = {"0.5": index["policies"]["0.5"]}
     index["recipe"]["sweep"].update(eval_episodes=2, scenario=scenario)
     index["recipe"].pop("re_recorded", None)
