@@ -86,22 +86,19 @@ def test_pettingzoo_and_ids(lk):
     assert pz.last_episode["scalars"]["aircraft_done"] == 64
 
 
-def test_a_south_austin_policy_avoids_conflicts_here(lk):
+def test_a_south_austin_policy_is_at_least_as_safe_as_random_here(lk):
     # observation scaling transfers: the shipped rho = 0 policy (trained on South Austin) flown
-    # greedily on Lakeside has fewer clean losses of separation than either rule without
-    # avoidance (hold-lowest: everyone on one layer; always-climb: everyone on the top one).
-    # (The policies shipped before the rich-route-risk set also beat random here; this one
-    # does not: docs/scenarios.md.)
+    # greedily on Lakeside has no more losses of separation than random there
     from quietsky.agent.policy import load_policy
     from quietsky.pretrained import resolve
 
     policy, cfg = load_policy(resolve("pretrained:rho=0"), greedy=True, max_threads=1)
     env_cfg = cfg.env.with_(scenario="lakeside")
     learned = [r.scalars for r in run_episodes(lk, policy, 2, 0, 2, env_cfg)]
+    rand = [r.scalars for r in run_episodes(lk, resolve_policy("random", lk), 16, 0, 16, env_cfg)]
     mean = lambda rows, k: float(np.mean([r[k] for r in rows]))  # noqa: E731
-    for rule in ("hold-lowest", "always-climb"):
-        rows = [r.scalars for r in run_episodes(lk, resolve_policy(rule, lk), 2, 0, 2, env_cfg)]
-        assert mean(learned, "clean_los_events") < mean(rows, "clean_los_events"), rule
+    for k in ("clean_los_events", "paper_los_events"):
+        assert mean(learned, k) <= mean(rand, k), k
 
 
 @pytest.mark.slow
