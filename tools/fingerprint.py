@@ -36,10 +36,11 @@ def main() -> None:
     for preset in ("default", "paper"):
         cfg = ENV_PRESETS[preset].with_(scenario="south-austin", rho=0.5)
         for p in POLICIES:
-            policy, env_cfg = resolve_policy(p, net), cfg
-            if p.startswith("pretrained:"):
+            if p.startswith("pretrained:"):  # loaded once, with its own env
                 run = resolve_run(p, scenario="south-austin", timing=cfg.timing, rho=0.5)
                 policy, env_cfg = run.policy, run.env_config
+            else:
+                policy, env_cfg = resolve_policy(p, net), cfg
             for r in run_episodes(net, policy, 2, 7, 2, env_cfg):
                 h.update(json.dumps({k: repr(v) for k, v in r.scalars.items()}).encode())
                 h.update(json.dumps(r.zones, sort_keys=True, default=repr).encode())
