@@ -79,7 +79,7 @@ def test_paper_reward_on_lakeside(lk):
 
 def test_pettingzoo_and_ids(lk):
     pz = parallel_env(scenario="lakeside")
-    assert pz.metadata["name"] == "quietsky_lakeside_v1"
+    assert pz.metadata["name"] == "quietsky_lakeside_v2"
     obs, _ = pz.reset(seed=1)
     while pz.agents:
         obs, *_ = pz.step({a: 2 for a in pz.agents})

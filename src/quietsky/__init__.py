@@ -11,4 +11,4 @@ __all__ = ["__version__"]
 
 from quietsky.registry import register_with_gymnasium as _register
 
-_register()  # gymnasium.make("quietsky/SouthAustin-v1") works after `import quietsky`
+_register()  # gymnasium.make("quietsky/SouthAustin-v2") works after `import quietsky`

@@ -1,24 +1,28 @@
 """Env ids: quietsky's own registry and its registration with Gymnasium's.
 
 A light module (no numpy, no simulator) so that ``import quietsky`` can register the ids with
-Gymnasium cheaply: ``gymnasium.make("quietsky/SouthAustin-v1")`` after ``import quietsky``, or
-``gymnasium.make("quietsky:quietsky/SouthAustin-v1")`` without it (Gymnasium imports the module
+Gymnasium cheaply: ``gymnasium.make("quietsky/SouthAustin-v2")`` after ``import quietsky``, or
+``gymnasium.make("quietsky:quietsky/SouthAustin-v2")`` without it (Gymnasium imports the module
 named before the colon). Gymnasium 1.x has no plugin entry points, so an id cannot be found
 without one of the two imports.
 """
 
 from __future__ import annotations
 
-ENV_ID = "quietsky/Network-v1"  # any scenario: make(ENV_ID, scenario="my-city.toml")
+ENV_ID = "quietsky/Network-v2"  # any scenario: make(ENV_ID, scenario="my-city.toml")
 
 #: id -> EnvConfig fields it fixes
 REGISTRY: dict[str, dict] = {
     ENV_ID: {},  # the scenario is an argument (default: EnvConfig's, south-austin)
-    "quietsky/SouthAustin-v1": {"scenario": "south-austin"},
+    "quietsky/SouthAustin-v2": {"scenario": "south-austin"},
 }
 
 #: older ids that still resolve, with what they became (a warning says so)
-ALIASES = {"quietsky/SouthAustin-v0": "quietsky/SouthAustin-v1"}
+ALIASES = {
+    "quietsky/SouthAustin-v0": "quietsky/SouthAustin-v2",
+    "quietsky/SouthAustin-v1": "quietsky/SouthAustin-v2",
+    "quietsky/Network-v1": "quietsky/Network-v2",
+}
 
 
 def register_with_gymnasium() -> None:

@@ -94,6 +94,32 @@ def test_validate_sim_within_tolerances(sess, sa_net, policy):
     assert by["altitude-profile RMSE"].ok and by["median per-aircraft flight time"].ok
 
 
+def test_replay_flies_the_first_runs_commands(sa_net):
+    # no BlueSky needed: the second run on the built-in backend too. Its policy (hold-lowest)
+    # only decides what is counted; the commands flown are the first run's (random's)
+    from quietsky.bluesky.validate import compare_episode, comparison_rows
+    from quietsky.compose import resolve_policy
+
+    def pair():
+        it = iter([resolve_policy("random", sa_net), resolve_policy("hold-lowest", sa_net)])
+        return lambda: next(it)
+
+    run = compare_episode(sa_net, pair(), 0, None, "x", "replay", backend="builtin")
+    (tq, rq), (tb, rb) = run["builtin"], run["bluesky"]
+    assert json.dumps(rq["scalars"]) == json.dumps(rb["scalars"])
+    assert np.array_equal(tq.alt_m, tb.alt_m)
+    st = run["decisions"]
+    assert st.unmatched == 0 and 0 < st.differ < st.compared
+    assert run["against"] > 0  # random reverses level changes right after captures
+    rows, ok = comparison_rows([run])
+    assert ok and any(r.quantity.startswith("commands replayed") for r in rows)
+    closed = compare_episode(sa_net, pair(), 0, None, "x", "closed-loop", backend="builtin")
+    assert "decisions" not in closed
+    assert closed["bluesky"][1]["scalars"] != closed["builtin"][1]["scalars"]
+    with pytest.raises(ValueError, match="decisions must be one of replay, closed-loop"):
+        compare_episode(sa_net, pair(), 0, None, "x", "open")
+
+
 @need
 def test_one_bluesky_per_process(sess, sa_net):
     from quietsky.bluesky.backend import BlueSkySimulator

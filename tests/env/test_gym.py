@@ -18,13 +18,13 @@ def test_ids_are_registered_with_gymnasium():
 
 
 def test_make_passes_gymnasiums_env_checker():
-    env = gymnasium.make("quietsky/Network-v1", scenario="lakeside")
+    env = gymnasium.make("quietsky/Network-v2", scenario="lakeside")
     assert isinstance(env.unwrapped, GymEnv)
     check_env(env.unwrapped, skip_render_check=True)
 
 
 def test_single_env_episode_team_reward_and_end():
-    env = gymnasium.make("quietsky/Network-v1", scenario="lakeside")
+    env = gymnasium.make("quietsky/Network-v2", scenario="lakeside")
     obs, _ = env.reset(seed=3)
     slots = env.unwrapped.env.max_aircraft
     assert obs["own"].shape == (slots, 5) and obs["active"].shape == (slots,)
@@ -47,7 +47,7 @@ def test_single_env_episode_team_reward_and_end():
 
 
 def test_make_vec_is_a_gymnasium_vector_env_with_same_step_autoreset():
-    venv = gymnasium.make_vec("quietsky/Network-v1", num_envs=3, scenario="lakeside")
+    venv = gymnasium.make_vec("quietsky/Network-v2", num_envs=3, scenario="lakeside")
     assert isinstance(venv, GymVectorEnv) and isinstance(venv, gymnasium.vector.VectorEnv)
     assert venv.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.SAME_STEP
     obs, _ = venv.reset(seed=0)
@@ -71,7 +71,7 @@ def test_make_vec_is_a_gymnasium_vector_env_with_same_step_autoreset():
 
 def test_vector_env_is_deterministic_for_a_seed():
     def run():
-        venv = gymnasium.make_vec("quietsky/Network-v1", num_envs=2, scenario="lakeside")
+        venv = gymnasium.make_vec("quietsky/Network-v2", num_envs=2, scenario="lakeside")
         venv.reset(seed=11)
         out = []
         for _ in range(50):
@@ -91,5 +91,5 @@ def test_old_id_still_resolves_with_a_warning():
 
 
 def test_module_prefix_form_imports_quietsky():
-    env = gymnasium.make("quietsky:quietsky/Network-v1", scenario="lakeside")
+    env = gymnasium.make("quietsky:quietsky/Network-v2", scenario="lakeside")
     assert env.unwrapped.env.net.scenario.name == "lakeside"

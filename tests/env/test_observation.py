@@ -22,7 +22,8 @@ def test_shapes_ranges_and_masks(busy):
     assert obs.intr_mask.shape == (E, A, 8) and obs.action_mask.shape == (E, A, 3)
     for arr in (obs.own, obs.intr):
         assert np.isfinite(arr).all() and arr.min() >= 0.0 and arr.max() <= 1.0
-    assert not obs.own[~obs.active].any()
+    # inactive slots are zero, except aircraft that arrived in the last step (final observation)
+    assert not obs.own[~(obs.active | busy.state.done_now)].any()
     assert not obs.intr[~obs.intr_mask].any()  # padded rows are zero and masked
     assert not obs.intr_mask[~obs.active].any()
     assert obs.action_mask[..., 1].all()

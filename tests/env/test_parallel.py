@@ -107,6 +107,6 @@ def test_names_follow_the_scenario(scenario):
 
     pz = parallel_env(scenario=scenario)
     name = "south-austin" if scenario == "south-austin" else "test"
-    assert pz.metadata["name"] == f"quietsky_{name}_v1"
+    assert pz.metadata["name"] == f"quietsky_{name}_v2"
     env = make(ENV_ID, scenario=scenario)
-    assert ENV_ID == "quietsky/Network-v1" and env.net.scenario.name == name
+    assert ENV_ID == "quietsky/Network-v2" and env.net.scenario.name == name

@@ -330,9 +330,12 @@ def test_unknown_scenario_id_and_keyword():
         make(scenario="north-dallas")
     with pytest.raises(ValueError, match="unknown env id"):
         make("quietsky/Mars-v0")
-    with pytest.warns(UserWarning, match="alias of quietsky/SouthAustin-v1.*motion"):
-        env = make("quietsky/SouthAustin-v0")  # its motion changed: never silently the new one
-    assert env.net.scenario.name == "south-austin"
+    for old in ("quietsky/SouthAustin-v0", "quietsky/SouthAustin-v1"):
+        with pytest.warns(UserWarning, match="alias of quietsky/SouthAustin-v2.*motion"):
+            env = make(old)  # its motion changed: never silently the new one
+        assert env.net.scenario.name == "south-austin"
+    with pytest.warns(UserWarning, match="alias of quietsky/Network-v2"):
+        assert make("quietsky/Network-v1", scenario="lakeside").net.scenario.name == "lakeside"
     with pytest.raises(TypeError, match="unknown env argument"):
         make(rhoo=0.3)
     with pytest.raises(ValueError, match="num_envs"):

@@ -61,12 +61,20 @@ def test_change_right_after_a_capture_paper_takes_5_steps():
     assert seconds == 20.0 and alts[0] == pytest.approx(1600, abs=1e-6)
 
 
-def test_change_right_after_a_capture_default_takes_6_steps():
-    _, _, sim = straight(20_000.0)
+@pytest.mark.parametrize(
+    "capture, vs, first_ft", [("residual", 3 * 1.524 - 1.524, 1085.0), ("zero", 0.0, 1050.0)]
+)
+def test_change_right_after_a_capture_default_timing(capture, vs, first_ft):
+    # 1 s substeps: the residual capture (default, as BlueSky at 1 s) leaves the vertical speed
+    # decaying by 1.524 m/s per second, 3.048 m/s at the end of the capturing step, so the next
+    # climb's first 4 s cover 4.572 + 6.096 + 7.62 + 7.62 m = 85 ft; the zero capture (quietsky
+    # before 0.3) starts it from rest: 1.524 + 3.048 + 4.572 + 6.096 m = 50 ft
+    _, _, sim = straight(20_000.0, config=SimConfig(capture=capture))
     level_at_1000(sim)
-    assert sim.state.vs_mps[0, 0] == 0.0  # the default capture zeroes the vertical speed
+    assert sim.state.vs_mps[0, 0] == pytest.approx(vs)
     seconds, alts = climb_samples(sim, level_steps=0)
     assert seconds == 24.0 and len(alts) == 6
+    assert alts[0] == pytest.approx(first_ft, abs=1e-6) and alts[-1] == pytest.approx(1500.0)
 
 
 def test_take_off_climb_cannot_be_changed():

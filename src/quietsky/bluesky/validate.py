@@ -1,7 +1,13 @@
 """Cross-validation of the built-in simulator against BlueSky (``quietsky validate-sim``).
 
-The same schedule and policy run on both backends (each episode recorded as a trajectory); the
-comparison covers per-aircraft flight times, altitude profiles (RMSE over every aircraft and
+The same schedule and policy run on both backends (each episode recorded as a trajectory). By
+default (``decisions="replay"``) BlueSky flies the commands the policy gave in the built-in run,
+aircraft by aircraft and decision step by decision step, so the comparison measures the two
+simulators alone; the policy still sees BlueSky's observations, and how many of its decisions
+there would have differed is reported (:class:`DecisionStats`). With ``"closed-loop"`` each
+backend's run is flown by the policy on its own observations: a learned policy whose greedy
+decisions flip on small state differences then diverges (a measure of the policy's
+sensitivity, not of the simulators'). The comparison covers per-aircraft flight times, altitude profiles (RMSE over every aircraft and
 decision time both backends have airborne), ground-hold times, LOS events, median zone noise
 under both metric protocols and the paper protocol's altitude shares. Tolerances
 (:data:`TOLERANCES`, issue 12), per timing:
@@ -22,7 +28,10 @@ import numpy as np
 
 from quietsky.compose import record_episode
 from quietsky.env.vector import EnvConfig
+from quietsky.policies.base import CLIMB, DESCEND, HOLD
 from quietsky.viz.trajectory import Trajectory
+
+DECISIONS = ("replay", "closed-loop")
 
 
 @dataclass(frozen=True)
@@ -67,16 +76,109 @@ def altitude_rmse(a: Trajectory, b: Trajectory) -> float:
     return float(np.sqrt(np.mean(d * d)))
 
 
+@dataclass
+class DecisionStats:
+    """What the replayed run's policy would have done: of the ``compared`` commands replayed to
+    aircraft the built-in run also commanded, ``differ`` differ from the policy's own decision on
+    the replaying backend's observations; ``unmatched`` active aircraft had no built-in command
+    at that step (they hold)."""
+
+    compared: int = 0
+    differ: int = 0
+    unmatched: int = 0
+
+
+class _Recorder:
+    """A policy wrapper for the first (built-in) run: the command of every active aircraft at
+    every decision step, by schedule index (one env)."""
+
+    def __init__(self, policy) -> None:
+        self.policy, self.env = policy, None
+        self.name = getattr(policy, "name", "policy")
+        self.steps: list[dict[int, int]] = []
+        self.against = 0  # level changes commanded against a residual vertical speed
+
+    def bind(self, env) -> None:  # planners read the world state: pass it on
+        self.env = env
+        if hasattr(self.policy, "bind"):
+            self.policy.bind(env)
+
+    def _count_against(self, cmd: np.ndarray, idx: np.ndarray) -> None:
+        """Count the commands of level aircraft whose direction opposes their vertical speed
+        (the residual of a capture: a reversal right after it)."""
+        if self.env is None:
+            return
+        st = self.env.sim.state
+        way = np.where(cmd == CLIMB, 1.0, np.where(cmd == DESCEND, -1.0, 0.0))
+        self.against += int(((way * st.vs_mps[0, idx] < 0) & ~st.changing[0, idx]).sum())
+
+    def reset(self, envs, seeds) -> None:
+        self.policy.reset(envs, seeds)
+
+    @staticmethod
+    def _slots(obs) -> tuple[np.ndarray, np.ndarray]:
+        """(active slots of env 0, their aircraft's schedule indices)."""
+        idx = np.flatnonzero(obs.active[0])
+        return idx, obs.aircraft[0, idx]
+
+    def act(self, obs) -> np.ndarray:
+        a = np.asarray(self.policy.act(obs))
+        idx, ac = self._slots(obs)
+        self.steps.append(dict(zip(ac.tolist(), a[0, idx].tolist())))
+        self._count_against(a[0, idx], idx)
+        return a
+
+
+class _Replayer(_Recorder):
+    """A policy wrapper for the second run: flies the recorded commands (hold where there is
+    none) and counts where the wrapped policy, on this run's observations, would differ."""
+
+    def __init__(self, policy, steps: list[dict[int, int]]) -> None:
+        super().__init__(policy)
+        self.recorded, self.k, self.stats = steps, 0, DecisionStats()
+
+    def act(self, obs) -> np.ndarray:
+        own = np.asarray(self.policy.act(obs))  # keeps the policy's own state in step
+        rec = self.recorded[self.k] if self.k < len(self.recorded) else {}
+        self.k += 1
+        out = np.full_like(own, HOLD)
+        idx, ac = self._slots(obs)
+        for i, k in zip(idx.tolist(), ac.tolist()):
+            if k not in rec:
+                self.stats.unmatched += 1
+                continue
+            out[0, i] = rec[k]
+            self.stats.compared += 1
+            self.stats.differ += int(rec[k] != own[0, i])
+        return out
+
+
 def compare_episode(
-    net, policy_factory, seed: int, env_config: EnvConfig | None = None, name: str = ""
+    net,
+    policy_factory,
+    seed: int,
+    env_config: EnvConfig | None = None,
+    name: str = "",
+    decisions: str = "replay",
+    backend: str = "bluesky",
 ) -> dict:
-    """Run one episode on both backends; returns the trajectories and episode results."""
+    """Run one episode on the built-in backend and on ``backend``; returns the trajectories and
+    episode results, how many level changes the built-in run commanded against a residual
+    vertical speed (``against``), and with ``decisions="replay"`` the :class:`DecisionStats`
+    of the second run (which flies the first run's commands)."""
+    if decisions not in DECISIONS:
+        raise ValueError(f"decisions must be one of {', '.join(DECISIONS)}, got {decisions!r}")
     cfg = env_config or EnvConfig()
-    traj_q, res_q = record_episode(net, policy_factory(), seed, cfg, name)
+    first = _Recorder(policy_factory())
+    traj_q, res_q = record_episode(net, first, seed, cfg, name)
+    second = _Replayer(policy_factory(), first.steps) if decisions == "replay" else None
     traj_b, res_b = record_episode(
-        net, policy_factory(), seed, replace(cfg, backend="bluesky"), name
+        net, second or policy_factory(), seed, replace(cfg, backend=backend), name
     )
-    return {"builtin": (traj_q, res_q), "bluesky": (traj_b, res_b)}
+    out = {"builtin": (traj_q, res_q), "bluesky": (traj_b, res_b), "against": first.against}
+    if second is not None:
+        out["decisions"] = second.stats
+    return out
 
 
 def comparison_rows(runs: list[dict], timing: str = "default") -> tuple[list[Row], bool]:
@@ -132,6 +234,36 @@ def comparison_rows(runs: list[dict], timing: str = "default") -> tuple[list[Row
             r <= tol.alt_rmse_m,
         )
     )
+    stats = [run["decisions"] for run in runs if "decisions" in run]
+    if stats:
+        n, d, u = (sum(getattr(x, f) for x in stats) for f in ("compared", "differ", "unmatched"))
+        rows.append(
+            Row(
+                "commands replayed (built-in run's)",
+                f"{n}",
+                "replayed",
+                f"policy on BlueSky's states: {d} differ ({100 * d / max(n, 1):.2f} %); "
+                f"{u} unmatched",
+                "-",
+                None,
+            )
+        )
+    if any("against" in run for run in runs):
+        rows.append(
+            Row(
+                "level changes against a residual vertical speed",
+                f"{sum(run.get('against', 0) for run in runs)}",
+                "-",
+                "reversals right after a capture: "
+                + (
+                    "BlueSky 1.1.1's 4 s steps leave spec §2.2 there"
+                    if timing == "paper"
+                    else "BlueSky at 1 s flies them as quietsky does"
+                ),
+                "-",
+                None,
+            )
+        )
     rows.append(
         Row(
             "ground-hold time (total per episode)",

@@ -52,6 +52,14 @@ def add_viz_commands(sub) -> None:
     )
     vs.add_argument("--episodes", type=A.int_in(1, 10_000), default=1)
     vs.add_argument("--seed", type=A.seed, default=0)
+    vs.add_argument(
+        "--decisions",
+        choices=("replay", "closed-loop"),
+        default="replay",
+        help="replay (default): BlueSky flies the commands the policy gave in the built-in run, "
+        "so only the simulators differ; closed-loop: the policy flies each backend on its own "
+        "observations",
+    )
     add_fields(vs, EnvConfig, ["scenario", "timing"])
     vs.set_defaults(func=viz.cmd_validate_sim)
 

@@ -139,7 +139,8 @@ def cmd_validate_sim(args) -> int:
     total = len(cfg.policies) * cfg.episodes
     with A.progress(total, "episode", "validate-sim", cfg.quiet) as bar:
         for name in cfg.policies:
-            # a learned policy flies greedily: both backends then take the same decisions
+            # a learned policy flies greedily (with closed-loop decisions too, both backends
+            # then decide alike as long as their states agree)
             run = resolve_run(name, cfg.scenario, greedy=True, timing=cfg.timing)
             env_config = run.env_config.with_(timing=cfg.timing)
 
@@ -148,13 +149,16 @@ def cmd_validate_sim(args) -> int:
 
             runs = []
             for seed in episode_seeds(cfg.seed, cfg.episodes):
-                runs.append(compare_episode(run.net, factory, seed, env_config, run.label))
+                runs.append(
+                    compare_episode(run.net, factory, seed, env_config, run.label, cfg.decisions)
+                )
                 bar.update(1, name)
             rows, ok = comparison_rows(runs, cfg.timing)
             all_ok &= ok
             tables.append(
                 f"validate-sim · {run.net.scenario.name} · {run.label} · {cfg.episodes} "
-                f"episode(s) · {cfg.timing} timing\n{format_rows(rows)}\n"
+                f"episode(s) · {cfg.timing} timing · {cfg.decisions} decisions\n"
+                f"{format_rows(rows)}\n"
                 f"  {'all within tolerance' if ok else 'OUTSIDE TOLERANCE'}\n"
             )
     print("\n".join(tables))

@@ -150,6 +150,9 @@ class ValidateSimConfig:
     """built-in name or path of the scenario"""
     timing: str = "default"
     """default or paper"""
+    decisions: str = "replay"
+    """replay (BlueSky flies the built-in run's commands) or closed-loop (the policy flies each
+    backend on its own observations)"""
     quiet: bool = False
     """results only: no progress bar"""
 
@@ -162,6 +165,7 @@ class ValidateSimConfig:
             seed=ns.seed,
             scenario=ns.scenario,
             timing=ns.timing,
+            decisions=ns.decisions,
             quiet=ns.quiet,
         )
 

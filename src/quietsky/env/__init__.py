@@ -1,6 +1,6 @@
 """The environment: the paper's MDP over the simulator, batched and as a PettingZoo env.
 
-* :class:`VectorEnv` / :func:`make` (``quietsky/Network-v1``, ``quietsky/SouthAustin-v1``): the
+* :class:`VectorEnv` / :func:`make` (``quietsky/Network-v2``, ``quietsky/SouthAustin-v2``): the
   batched env training uses; its env card is the docstring of :mod:`quietsky.env.vector`.
 * :func:`parallel_env`: the PettingZoo ``ParallelEnv`` adapter (imports pettingzoo lazily).
 """

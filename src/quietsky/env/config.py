@@ -1,4 +1,4 @@
-"""The env's configuration: :class:`EnvConfig` (every argument of ``quietsky/Network-v1``, the
+"""The env's configuration: :class:`EnvConfig` (every argument of ``quietsky/Network-v2``, the
 env card in :mod:`quietsky.env.vector` describes them), the named presets and the horizon
 check."""
 

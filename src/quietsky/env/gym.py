@@ -98,7 +98,7 @@ def _agent_infos(rew, infos, e=slice(None)) -> dict:
 
 
 class GymVectorEnv(gymnasium.vector.VectorEnv):
-    """``gymnasium.make_vec("quietsky/SouthAustin-v1", num_envs=8)`` (module doc)."""
+    """``gymnasium.make_vec("quietsky/SouthAustin-v2", num_envs=8)`` (module doc)."""
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
@@ -139,7 +139,7 @@ class GymVectorEnv(gymnasium.vector.VectorEnv):
 
 
 class GymEnv(gymnasium.Env):
-    """``gymnasium.make("quietsky/SouthAustin-v1")``: one env, fixed roster (module doc)."""
+    """``gymnasium.make("quietsky/SouthAustin-v2")``: one env, fixed roster (module doc)."""
 
     metadata = {"render_modes": []}
 

@@ -48,7 +48,7 @@ class QuietskyParallelEnv(ParallelEnv):
         self._env = VectorEnv(cfg, 1, autoreset=False)
         self.config = cfg
         # named after the scenario, not after one city
-        self.metadata = {**self.metadata, "name": f"quietsky_{self._env.net.scenario.name}_v1"}
+        self.metadata = {**self.metadata, "name": f"quietsky_{self._env.net.scenario.name}_v2"}
         self.possible_agents = list(self._env.net.ac_ids)
         self._ac_index = {name: k for k, name in enumerate(self.possible_agents)}
         self._obs_spaces: dict[str, spaces.Space] = {}

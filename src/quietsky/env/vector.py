@@ -1,5 +1,5 @@
-"""``quietsky/Network-v1``: the paper's MDP on any scenario, as a batched multi-agent environment
-(``quietsky/SouthAustin-v1``: on the built-in South Austin network).
+"""``quietsky/Network-v2``: the paper's MDP on any scenario, as a batched multi-agent environment
+(``quietsky/SouthAustin-v2``: on the built-in South Austin network).
 
 Env card
 --------
@@ -72,7 +72,11 @@ same outputs bit for bit. ``reset(seed)`` numbers episodes; with a rho range (li
 departure jitter, the seed and the episode number seed each episode's draw (policies own their
 randomness).
 
-**Version history.** v1 (quietsky 0.2): the aircraft fly bank-limited turns through fly-by
+**Version history.** v2 (quietsky 0.3): the default timing's level capture keeps the
+vertical speed, which decays by 1.524 m/s per 1 s substep (as BlueSky 1.1.1 flies it and as the
+paper timing already did), instead of zeroing it; a level change commanded right after a
+capture starts faster (85 ft in its first 4 s, was 50 ft); episodes differ from v1's where a
+policy does that. v1 (quietsky 0.2): the aircraft fly bank-limited turns through fly-by
 waypoints (spec 2.6) in both timings, and the paper timing flies the reference's take-off
 (one 4 s north step, t = 0 departures created at 4 s), its vertical-speed rule after a capture,
 altitude keys and ownship-only LOS flags; episodes differ from v0's. v0 (quietsky 0.1): first
@@ -378,14 +382,14 @@ class VectorEnv:
 
 
 def make(env_id: str = ENV_ID, num_envs: int = 1, preset: str = "default", **kwargs) -> VectorEnv:
-    """Create a registered env: ``make("quietsky/Network-v1", scenario="my-city.toml",
-    num_envs=8, rho=0.3)``; ``quietsky/SouthAustin-v1`` fixes the scenario."""
+    """Create a registered env: ``make("quietsky/Network-v2", scenario="my-city.toml",
+    num_envs=8, rho=0.3)``; ``quietsky/SouthAustin-v2`` fixes the scenario."""
     if env_id in ALIASES:
         import warnings
 
         warnings.warn(
-            f"{env_id} is an alias of {ALIASES[env_id]}: quietsky 0.2 changed the aircraft "
-            "motion (the env card's version history), so its episodes differ from v0's",
+            f"{env_id} is an alias of {ALIASES[env_id]}: the aircraft motion changed since "
+            "(CHANGELOG.md, 'Env ids'), so its episodes differ from the old id's",
             UserWarning,
             stacklevel=2,
         )

@@ -46,9 +46,11 @@ class SimConfig:
     takeoff: str = "aligned"
     """take-off: aligned (heading along the first leg) or north (the reference: one step due
     north with the spawn point as the active waypoint, then a turn onto the first link)"""
-    capture: str = "zero"
-    """level capture: zero (vertical speed zeroed) or residual (the reference: it decays by
-    accel x dt per step, so a change right after a capture starts faster; spec 2.2)"""
+    capture: str = "residual"
+    """level capture: residual (the reference and BlueSky: the snap onto the level keeps the
+    vertical speed, which decays by accel x dt per substep, so a change right after a capture
+    starts faster; spec 2.2) or zero (the vertical speed zeroed at the snap: quietsky before
+    0.3)"""
     first_departure_s: float = 0.0
     """departures scheduled before this time (s) are created at it (the reference creates its
     t = 0 departures at 4 s, spec 2.3)"""

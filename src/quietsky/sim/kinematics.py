@@ -8,14 +8,17 @@ Vertical model (reference behaviour, spec section 2.2; BlueSky's autopilot with 
 envelope): the vertical speed magnitude grows by ``accel * dt`` per substep up to ``vs_max``,
 the altitude moves by ``vs * dt`` with the *updated* vertical speed (semi-implicit Euler), and
 once the remaining distance at the start of a substep is at most ``capture * dt * vs_max`` the
-aircraft snaps onto the target with zero vertical speed. With dt = 4 s (the paper timing) a
-500 ft change samples 1080, 1180, 1280, 1380, 1480, 1500 ft and takes 6 steps (24 s); a climb
-from the ground to 1000 ft takes 11 steps and its first sample reads 80 ft.
+aircraft snaps onto the target. With dt = 4 s (the paper timing) a 500 ft change from rest
+samples 1080, 1180, 1280, 1380, 1480, 1500 ft and takes 6 steps (24 s); a climb from the ground
+to 1000 ft takes 11 steps and its first sample reads 80 ft.
 
-The reference's capture (spec 2.2, the paper timing, :func:`vertical_profile_residual`): the
-snap onto the target does not zero the vertical speed, which decays toward 0 by ``accel * dt``
-per substep, so a change commanded right after a capture starts with the residual (a 500 ft
-climb then samples 1100, 1200, 1300, 1400, 1500 ft: 5 steps instead of 6).
+Two captures (``SimConfig.capture``). ``residual`` (the default, both timings: the reference,
+spec 2.2, and BlueSky 1.1.1, :func:`vertical_profile_residual`): the snap onto the target does
+not zero the vertical speed, which decays toward 0 by ``accel * dt`` per substep, so a change
+commanded right after a capture starts with the residual (in the paper timing a 500 ft climb
+then samples 1100, 1200, 1300, 1400, 1500 ft: 5 steps instead of 6; with 1 s substeps its first
+4 s cover 85 ft instead of 50). ``zero`` (:func:`vertical_profile`, quietsky before 0.3): the
+snap zeroes the vertical speed.
 
 Speed model: the ground speed (no wind, so = TAS) accelerates from rest at take-off at
 ``accel_h`` and then tracks the true airspeed of the cruise CAS at the current altitude:
