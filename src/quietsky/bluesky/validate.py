@@ -7,8 +7,9 @@ simulators alone; the policy still sees BlueSky's observations, and how many of 
 there would have differed is reported (:class:`DecisionStats`). With ``"closed-loop"`` each
 backend's run is flown by the policy on its own observations: a learned policy whose greedy
 decisions flip on small state differences then diverges (a measure of the policy's
-sensitivity, not of the simulators'). The comparison covers per-aircraft flight times, altitude profiles (RMSE over every aircraft and
-decision time both backends have airborne), ground-hold times, LOS events, median zone noise
+sensitivity, not of the simulators'). The comparison covers per-aircraft flight times,
+altitude profiles (RMSE over every aircraft and decision time both backends have airborne),
+ground-hold times, LOS events, median zone noise
 under both metric protocols and the paper protocol's altitude shares. Tolerances
 (:data:`TOLERANCES`, issue 12), per timing:
 
