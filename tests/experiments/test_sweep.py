@@ -318,7 +318,9 @@ def test_pretrained_sweep_flies_the_presets_jittered_episodes(tmp_path):
     got = list(csv.DictReader((tmp_path / "sweep" / "results.csv").open()))
     learned = [r for r in got if r["policy"] == "learned-greedy"]
     rule = [r for r in got if r["policy"] == "layer-by-route"]
-    assert len(learned) == 2 and learned[0]["clean_los_events"] != learned[1]["clean_los_events"]
+    # greedy on two different jittered schedules: two different episodes (LOS counts may tie)
+    keys = ("clean_los_events", "clean_median_noise_increase_db", "return_per_aircraft")
+    assert len(learned) == 2 and [learned[0][k] for k in keys] != [learned[1][k] for k in keys]
     net = load_network("south-austin")
     env = ENV_PRESETS["rich-risk-jitter"]
     want = run_episodes(net, resolve_policy("layer-by-route", net), 2, cfg.eval_seed, 2, env)
