@@ -72,15 +72,10 @@ same outputs bit for bit. ``reset(seed)`` numbers episodes; with a rho range (li
 departure jitter, the seed and the episode number seed each episode's draw (policies own their
 randomness).
 
-**Version history.** v2 (quietsky 0.3): the default timing's level capture keeps the
-vertical speed, which decays by 1.524 m/s per 1 s substep (as BlueSky 1.1.1 flies it and as the
-paper timing already did), instead of zeroing it; a level change commanded right after a
-capture starts faster (85 ft in its first 4 s, was 50 ft); episodes differ from v1's where a
-policy does that. v1 (quietsky 0.2): the aircraft fly bank-limited turns through fly-by
-waypoints (spec 2.6) in both timings, and the paper timing flies the reference's take-off
-(one 4 s north step, t = 0 departures created at 4 s), its vertical-speed rule after a capture,
-altitude keys and ownship-only LOS flags; episodes differ from v0's. v0 (quietsky 0.1): first
-release (aircraft on the route polyline with instant heading changes); retired.
+**Version history.** The ids carry the version of their episodes: v2 (quietsky 0.3, the
+default timing's residual level capture), v1 (0.2, bank-limited turns and the reference's
+take-off), v0 (0.1); what each changed is in ``CHANGELOG.md`` ("Env ids"); older ids resolve
+to the newest with a warning.
 """
 
 from __future__ import annotations
