@@ -132,7 +132,7 @@ def add_study_commands(sub) -> None:
     rp.add_argument(
         "--front",
         action="store_true",
-        help="the learned-front study: env preset rich-risk, rho 0-0.3, 3 seeds, per-rho and "
+        help="the learned-front study: env preset rich-route-risk, rho 0-0.3, 3 seeds, per-rho and "
         "rho-conditioned policies, learning curves of the hypervolume (hours on 2 cores: README)",
     )
     rp.add_argument(

@@ -27,18 +27,20 @@ FULL = SweepConfig(
     rhos=tuple(round(0.1 * k, 10) for k in range(11)), seeds=3, train_updates=250, eval_episodes=100
 )
 
-#: The study of the learned front (issue 14): the rich observations and the risk separation
-#: term, ρ where the trade-off lives, 3 seeds; one ρ-conditioned policy per seed with twice the
-#: updates of a per-ρ cell, drawing half its episodes at ρ = 0 (the safe end, the hardest to
-#: learn) and the rest spread over the live range; snapshots every 20 updates for the learning
-#: curves, evaluated on 10 of the 100 episodes at FRONT_CURVE_UPDATES. The budgets come from
-#: those curves (docs/results.md, "Results: the learned-front study"): the per-ρ front still
-#: gained from 120 to 240 updates, the conditioned one up to 720 (within 2 % of its best from
-#: there) and 960.
+#: The study of the learned front (issue 14): the final model (env preset rich-route-risk: the
+#: rich observations, the risk separation term, the route-sharing features), ρ where the
+#: trade-off lives, 3 seeds, best.pt kept by the study's objectives (select_by="front"); one
+#: ρ-conditioned policy per seed with four times the updates of a per-ρ cell, drawing half its
+#: episodes at ρ = 0 (the safe end, the hardest to learn) and the rest spread over the live
+#: range; snapshots every 20 updates for the learning curves, evaluated on 10 of the 100
+#: episodes at FRONT_CURVE_UPDATES. The budgets come from those curves (docs/results.md,
+#: "Results: the learned-front study"): the per-ρ front still gained from 120 to 240 updates,
+#: the conditioned one up to 720 (within 2 % of its best from there) and 960.
 FRONT = SweepConfig(
     rhos=(0.0, 0.05, 0.1, 0.15, 0.2, 0.3),
     seeds=3,
-    env_preset="rich-risk",
+    env_preset="rich-route-risk",
+    select_by="front",
     train_updates=240,
     eval_episodes=100,
     conditioned=True,
