@@ -366,3 +366,21 @@ def test_imitation_settings_are_checked():
         SweepConfig(rhos=(0.0,), imitate="layer-by-route", imitate_updates=2, imitate_smoothing=1.5)
     cfg = SweepConfig(rhos=(0.0,), imitate="layer-by-route", imitate_updates=2)
     assert SweepConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_conditioned_cells_join_a_finished_per_rho_sweep(scenario, tmp_path, monkeypatch):
+    """``--conditioned`` on a finished per-rho sweep's directory adds the conditioned cells (the
+    per-rho ones stay done, not re-run); dropping them again is a different sweep."""
+    import quietsky.experiments.sweep as S
+
+    cfg = one_cell(scenario)
+    run_sweep(cfg, tmp_path)
+    both = dataclasses.replace(cfg, conditioned=True, conditioned_updates=1)
+    ran = []
+    monkeypatch.setattr(S, "run_local", lambda fn, todo, *a, **k: ran.extend(todo))
+    monkeypatch.setattr(S, "collect", lambda *a, **k: None)
+    run_sweep(both, tmp_path)
+    assert [c.kind for c in ran] == ["conditioned"]
+    assert json.loads((tmp_path / "sweep.json").read_text())["conditioned"] is True
+    with pytest.raises(SweepError, match="holds a different sweep"):
+        run_sweep(cfg, tmp_path)

@@ -28,7 +28,7 @@ FULL = SweepConfig(
 )
 
 #: The study of the learned front (issue 14): the final model (env preset rich-route-risk: the
-#: rich observations, the risk separation term, the route-sharing features), ρ where the
+#: rich observations, the separation risk predicted along the routes), ρ where the
 #: trade-off lives, 3 seeds, best.pt kept by the study's objectives (select_by="front"); one
 #: ρ-conditioned policy per seed with four times the updates of a per-ρ cell, drawing half its
 #: episodes at ρ = 0 (the safe end, the hardest to learn) and the rest spread over the live

@@ -132,6 +132,20 @@ def _more_updates(saved: SweepConfig, cfg: SweepConfig) -> bool:
     return same == cfg and cfg.train_updates >= saved.train_updates and new_c >= old_c
 
 
+def _extends(saved: SweepConfig, cfg: SweepConfig) -> bool:
+    """Whether ``cfg`` grows the sweep ``saved``: a budget at least as large
+    (:func:`_more_updates`), or ρ-conditioned cells added beside its per-ρ ones (those
+    cells do not depend on the conditioned settings, so they stay done)."""
+    if cfg.conditioned and not saved.conditioned and not cfg.conditioned_only:
+        saved = dataclasses.replace(
+            saved,
+            conditioned=True,
+            conditioned_rhos=cfg.conditioned_rhos,
+            conditioned_updates=cfg.conditioned_updates,
+        )
+    return _more_updates(saved, cfg)
+
+
 def _claim_directory(cfg: SweepConfig, out: Path, scenario_sha: str, allow_change: bool) -> None:
     """Write sweep.json, or check that the directory's sweep is this one."""
     marker = out / "sweep.json"
@@ -150,8 +164,8 @@ def _claim_directory(cfg: SweepConfig, out: Path, scenario_sha: str, allow_chang
             ) from None
         atomic_write_json(marker, record)  # nothing ran yet: write it anew
         return
-    if saved != cfg and _more_updates(saved, cfg):
-        atomic_write_json(marker, record)  # a larger budget: the cells resume to it
+    if saved != cfg and _extends(saved, cfg):
+        atomic_write_json(marker, record)  # a larger budget or added conditioned cells
     elif saved != cfg:
         if started:
             raise SweepError(
